@@ -1,0 +1,312 @@
+"""Command-line interface: parse, call the public functions, print, exit code.
+
+Exit codes: 0 success, 1 a run failed (diverged), 2 usage or input error. Errors are printed
+on stderr in one line; a traceback only with ``--debug``.
+"""
+
+from __future__ import annotations
+
+import sys
+import traceback
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from . import __version__
+from .errors import InputError, RidethermError, SimulationError
+
+app = typer.Typer(
+    name="ridetherm",
+    help=(
+        "Heat that vertical vibration puts into a car's tyre, suspension damper and powertrain "
+        "mount (Demić's three-mass model, ICE and EM powertrains).\n\n"
+        "Start with `ridetherm paper` (reproduces the paper's Table 3 with the built-in "
+        "defaults), then `ridetherm run scenarios/paper-ice.toml` for your own scenario. "
+        "Results go to a new folder under ./ridetherm-out/ unless --out is given."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode="markdown",
+)
+out_console = Console()
+err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+
+_STATE = {"debug": False}
+
+OutOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "--out",
+        help="Folder for the results. Default: a new folder ./ridetherm-out/<command>-<time>.",
+        show_default=False,
+    ),
+]
+OverwriteOpt = Annotated[
+    bool, typer.Option("--overwrite", help="Replace earlier results in --out (atomically).")
+]
+
+
+def _version(value: bool) -> None:
+    if value:
+        out_console.print(f"ridetherm {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    debug: Annotated[bool, typer.Option("--debug", help="Show tracebacks on errors.")] = False,
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print version.")
+    ] = False,
+) -> None:
+    _STATE["debug"] = debug
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.4g}" if abs(x) < 1e5 else f"{x:.4e}"
+
+
+def _print_assumptions(scenarios) -> None:
+    from .scenario import assumptions
+
+    t = Table(title="Assumed values (not given by the paper)", title_justify="left")
+    for c in ("field", "value", "unit", "source"):
+        t.add_column(c)
+    seen = set()
+    for s in scenarios:
+        for field, val, unit, src in assumptions(s):
+            key = (field, repr(val))
+            if key in seen:
+                continue
+            seen.add(key)
+            t.add_row(f"{s.label}: {field}" if field.startswith("powertrain") else field,
+                      "all 0" if val is None else str(val), unit, src)  # fmt: skip
+    out_console.print(t)
+
+
+def _write_inputs(out: Path, scenarios) -> None:
+    from .output import write_atomic, write_csv
+    from .scenario import dump_scenario, sourced_fields
+
+    rows = []
+    for s in scenarios:
+        write_atomic(out / f"{s.name}.toml", dump_scenario(s))
+        for field, val, unit, src in sourced_fields(s):
+            rows.append({"scenario": s.name, "field": field, "value": val, "unit": unit,
+                         "source": src})  # fmt: skip
+    write_csv(out / "inputs.csv", rows, ("scenario", "field", "value", "unit", "source"))
+
+
+def _print_checks(study, check) -> None:
+    r = study.result
+    t = Table(title="Numerical checks", title_justify="left")
+    t.add_column("run")
+    t.add_column("energy residual", justify="right")
+    for el in r.element_names:
+        t.add_column(f"ΔRMS {el}, dt/2", justify="right")
+    ch = check.rms_change()
+    for b, lab in enumerate(study.labels):
+        t.add_row(lab, f"{r.relative_residual[b]:.2e}", *[f"{100 * c:+.2f} %" for c in ch[b]])
+    out_console.print(t)
+    out_console.print(
+        "[dim]Residual: |∫(−F1 q̇0 + F_in q̇3)dt − Σ∫P dt − Δ(kinetic + spring)| / Σ∫P dt. "
+        "Step halved: same scenario with solver.substeps × 2 (SPEC §4).[/dim]"
+    )
+
+
+@app.command()
+def paper(
+    out: OutOpt = None,
+    overwrite: OverwriteOpt = False,
+    plots: Annotated[bool, typer.Option(help="Write the PNG figures.")] = True,
+) -> None:
+    """Reproduce the paper's study: Table 3 for the ICE and the EM vehicle.
+
+    Runs both paper vehicles (Tables 1–2) with the paper's solver (RK4, dt = 1 ms, 20 000
+    steps) and the built-in defaults for what the paper leaves out, prints Table 3 beside the
+    published values with ratios, checks the paper's claims, and writes into the output
+    folder: table3.csv, inputs.csv, the two scenario files, and the figures.
+    """
+    from .output import prepare_out, write_csv
+    from .study import paper_claims, paper_study, paper_table3, step_check
+
+    outdir = prepare_out(out, "paper", overwrite=overwrite, guard=("table3.csv",))
+    study = paper_study()
+    study.result.raise_on_failure()
+    rows = paper_table3(study)
+    write_csv(outdir / "table3.csv", rows, ("powertrain", "element", "rms_W", "mean_W",
+                                             "energy_J", "paper_rms_W", "ratio_to_paper",
+                                             "status"))  # fmt: skip
+    _write_inputs(outdir, study.scenarios)
+
+    t = Table(title="Table 3 — RMS thermal power [W]", title_justify="left")
+    for c in ("element", "ICE", "ICE paper", "ratio", "EM", "EM paper", "ratio"):
+        t.add_column(c, justify="right" if c != "element" else "left")
+    by = {(r["powertrain"], r["element"]): r for r in rows}
+    for el in study.result.element_names:
+        ri, re_ = by[("ice", el)], by[("em", el)]
+        t.add_row(el, _fmt(ri["rms_W"]), _fmt(ri["paper_rms_W"]), f"{ri['ratio_to_paper']:.2f}",
+                  _fmt(re_["rms_W"]), _fmt(re_["paper_rms_W"]),
+                  f"{re_['ratio_to_paper']:.2f}")  # fmt: skip
+    out_console.print(t)
+    t2 = Table(title="EM / ICE ratio per element", title_justify="left")
+    for c in ("element", "ours", "paper"):
+        t2.add_column(c, justify="right" if c != "element" else "left")
+    for el in study.result.element_names:
+        ours = by[("em", el)]["rms_W"] / by[("ice", el)]["rms_W"]
+        pap = by[("em", el)]["paper_rms_W"] / by[("ice", el)]["paper_rms_W"]
+        t2.add_row(el, f"{ours:.3f}", f"{pap:.3f}")
+    out_console.print(t2)
+    for claim, ok in paper_claims(study):
+        out_console.print(f"  {'[green]holds[/green]' if ok else '[red]FAILS[/red]'}  {claim}")
+    _print_checks(study, step_check(study))
+    _print_assumptions(study.scenarios)
+    out_console.print(
+        "[yellow]Note:[/yellow] the paper's MW tyre power comes from critical-level tyre damping "
+        "(x8) and road amplitudes that grow up to 500 Hz; the paper itself says it is "
+        "overestimated (SPEC §8). Absolute values depend on the assumed A0, B0, v, r, λ."
+    )
+    if plots:
+        from .plots import plot_power, plot_power_all
+
+        em = study.labels.index("em")
+        fig = plot_power(study.result, "mount", em)
+        fig.axes[0].set_title("Fig. 3 — thermal power in the EM powertrain mount")
+        fig.savefig(outdir / "fig3_em_mount_power.png", dpi=120)
+        for b, lab in enumerate(study.labels):
+            plot_power_all(study.result, b, title=f"Thermal power, {lab.upper()} vehicle").savefig(
+                outdir / f"power_{lab}.png", dpi=110
+            )
+    out_console.print(f"Results written to [bold]{outdir}[/bold]")
+
+
+@app.command()
+def run(
+    scenario: Annotated[Path, typer.Argument(help="Scenario TOML file (see scenarios/).")],
+    out: OutOpt = None,
+    overwrite: OverwriteOpt = False,
+    histories: Annotated[
+        bool, typer.Option("--histories", help="Also write the time histories (histories.csv).")
+    ] = False,
+    plots: Annotated[bool, typer.Option(help="Write power_<powertrain>.png.")] = True,
+) -> None:
+    """Run one scenario file: print its table and write summary.csv (and histories on request).
+
+    The scenario format is documented in docs/scenario-format.md; ready files are in
+    scenarios/.
+    """
+    from .output import prepare_out, write_atomic, write_csv
+    from .scenario import load_scenario
+    from .study import run_scenarios, step_check
+    from .thermal import SUMMARY_COLUMNS, summary_rows
+
+    s = load_scenario(scenario)
+    outdir = prepare_out(out, "run", overwrite=overwrite, guard=("summary.csv",))
+    study = run_scenarios([s], progress=_progress_for(s.solver.steps * s.solver.substeps))
+    r = study.result
+    r.raise_on_failure()
+    rows = summary_rows(r, study.labels)
+    write_csv(outdir / "summary.csv", rows, (*SUMMARY_COLUMNS, "status"))
+    _write_inputs(outdir, study.scenarios)
+    t = Table(title=f"{s.name} — dissipated power", title_justify="left")
+    for c in ("element", "RMS [W]", "mean [W]", "energy [J]"):
+        t.add_column(c, justify="right" if c != "element" else "left")
+    for row in rows:
+        t.add_row(row["element"], _fmt(row["rms_W"]), _fmt(row["mean_W"]), _fmt(row["energy_J"]))
+    out_console.print(t)
+    _print_checks(study, step_check(study))
+    _print_assumptions(study.scenarios)
+    if histories:
+        write_atomic(outdir / "histories.csv", _histories_csv(r))
+    if plots:
+        from .plots import plot_power_all
+
+        plot_power_all(r, 0, title=s.name).savefig(outdir / f"power_{s.label}.png", dpi=110)
+    out_console.print(f"Results written to [bold]{outdir}[/bold]")
+
+
+def _histories_csv(r) -> str:
+    import io
+
+    cols = ["t_s", "q0_m", "q0_dot_m_s", "f_in_N"]
+    data = [r.t, r.q0[0], r.q0_dot[0], r.f_in[0]]
+    for j, m in enumerate(r.mass_names):
+        cols += [f"q_{m}_m", f"v_{m}_m_s"]
+        data += [r.q[0, :, j], r.v[0, :, j]]
+    for i, e in enumerate(r.element_names):
+        cols.append(f"P_{e}_W")
+        data.append(r.power[0, :, i])
+    buf = io.StringIO()
+    np.savetxt(buf, np.column_stack(data), delimiter=",", header=",".join(cols), comments="",
+               fmt="%.17g")  # fmt: skip
+    return buf.getvalue()
+
+
+def _progress_for(total_steps: int):
+    """A rich progress callback for long runs (quiet for short ones or without a terminal)."""
+    if total_steps < 2_000_000 or not err_console.is_terminal:
+        return None
+    from rich.progress import Progress
+
+    prog = Progress(console=err_console, transient=True)
+    task = prog.add_task("integrating", total=1.0)
+    prog.start()
+
+    def cb(done: int, total: int) -> None:
+        prog.update(task, completed=done / total)
+        if done >= total:
+            prog.stop()
+
+    return cb
+
+
+def main() -> None:
+    """Entry point of the ``ridetherm`` console script."""
+    try:
+        app(standalone_mode=False)
+    except SystemExit:
+        raise
+    except InputError as e:
+        _fail(e, 2)
+    except SimulationError as e:
+        _fail(e, 1)
+    except RidethermError as e:
+        _fail(e, 1)
+    except typer.Exit as e:
+        sys.exit(e.exit_code)
+    except typer.Abort:
+        err_console.print("ridetherm: aborted")
+        sys.exit(130)
+    except KeyboardInterrupt:
+        err_console.print("ridetherm: interrupted")
+        sys.exit(130)
+    except Exception as e:  # click usage errors and anything unexpected
+        import click
+
+        if isinstance(e, click.exceptions.UsageError):
+            msg = e.format_message()
+            hint = f" (try `{e.ctx.command_path} --help`)" if e.ctx is not None else ""
+            err_console.print(f"ridetherm: error: {msg}{hint}")
+            sys.exit(2)
+        if isinstance(e, click.exceptions.ClickException):
+            err_console.print(f"ridetherm: error: {e.format_message()}")
+            sys.exit(e.exit_code)
+        if _STATE["debug"]:
+            traceback.print_exc()
+        else:
+            err_console.print(
+                f"ridetherm: internal error: {type(e).__name__}: {e} (rerun with --debug)"
+            )
+        sys.exit(1)
+
+
+def _fail(e: Exception, code: int) -> None:
+    if _STATE["debug"]:
+        traceback.print_exc()
+    err_console.print(f"ridetherm: error: {e}")
+    sys.exit(code)

@@ -1,0 +1,78 @@
+"""Output folders and files: new dated folders, no silent overwrite, atomic replacement."""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from datetime import datetime
+from pathlib import Path
+
+from .errors import InputError
+
+__all__ = ["DEFAULT_ROOT", "prepare_out", "write_atomic", "write_csv"]
+
+#: Default parent of output folders (listed in .gitignore).
+DEFAULT_ROOT = Path("ridetherm-out")
+
+
+def prepare_out(out: Path | None, command: str, *, overwrite: bool, guard: Sequence[str]) -> Path:
+    """The folder a command writes to, created if needed.
+
+    Without ``out`` a new folder ``./ridetherm-out/<command>-<YYYYmmdd-HHMMSS>[-k]`` is made, so
+    repeated runs never collide. An explicit ``out`` that already holds any of the files in
+    ``guard`` is refused unless ``overwrite``.
+    """
+    if out is None:
+        stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+        base = DEFAULT_ROOT / f"{command}-{stamp}"
+        path, k = base, 1
+        while True:
+            try:
+                path.mkdir(parents=True, exist_ok=False)
+                return path
+            except FileExistsError:
+                k += 1
+                path = base.with_name(f"{base.name}-{k}")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", str(out), "a folder (it is a file)", "name a folder")
+    if out.exists() and not overwrite:
+        taken = [g for g in guard if (out / g).exists()]
+        if taken:
+            raise InputError("--out", str(out), f"a folder without earlier results (holds {taken[0]})",
+                             "pass --overwrite to replace them, or name another folder")  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Write a file so that a crash mid-write leaves any previous version intact.
+
+    The data go to a temporary file in the same folder, are flushed to disk, and replace the
+    target with one ``os.replace`` (atomic on POSIX and Windows).
+    """
+    path = Path(path)
+    raw = data.encode("utf-8") if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(raw)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_csv(path: Path, rows: Iterable[Mapping[str, object]], columns: Sequence[str]) -> None:
+    """Tidy CSV with a header, written atomically; floats with full precision (repr)."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(columns), extrasaction="ignore", lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    write_atomic(path, buf.getvalue())

@@ -1,0 +1,485 @@
+"""Scenario schema: vehicle, road, powertrain, solver, analysis — validated once, then frozen.
+
+A scenario is written as TOML (see ``docs/scenario-format.md`` and ``scenarios/``) or built in
+Python. Every field has a unit, an allowed range and the source of its default; unknown keys,
+NaN and infinities are refused; strings with units ("80 kg", "1 ms", "72 km/h") are converted
+to the field's SI unit here, at the boundary.
+
+>>> s = paper_scenario("ice")
+>>> s.solver.dt
+0.001
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tomli_w
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+
+from .chain import Chain, DamperLaw, Element, SpringLaw
+from .errors import InputError
+from .excitation import HarmonicSeries, em_force, ice_force, iso8608_road, paper_road
+from .presets import MASSES, TABLE2, paper_chain
+from .simulate import Case, Solver
+from .units import to_si
+
+__all__ = [
+    "Scenario",
+    "assumptions",
+    "build",
+    "dump_scenario",
+    "load_scenario",
+    "paper_scenario",
+    "parse_scenario",
+    "sourced_fields",
+]
+
+
+def Q(unit: str, default: Any, source: str, desc: str, **constraints: Any) -> Any:
+    """A float field in ``unit`` that also accepts strings with units; documents its source."""
+    return Field(
+        default,
+        description=desc,
+        json_schema_extra={"unit": unit, "source": source},
+        **constraints,
+    )
+
+
+def _units(unit: str):
+    def conv(v: Any, info: Any) -> Any:
+        return to_si(v, unit, info.field_name)
+
+    return BeforeValidator(conv)
+
+
+Kg = Annotated[float, _units("kg")]
+Meter = Annotated[float, _units("m")]
+Second = Annotated[float, _units("s")]
+Hertz = Annotated[float, _units("Hz")]
+MPS = Annotated[float, _units("m/s")]
+RPM = Annotated[float, _units("rpm")]
+Watt = Annotated[float, _units("W")]
+NperM = Annotated[float, _units("N/m")]
+NperM2 = Annotated[float, _units("N/m²")]
+NperM3 = Annotated[float, _units("N/m³")]
+NsPerM = Annotated[float, _units("N s/m")]
+Ns2PerM2 = Annotated[float, _units("N s²/m²")]
+M2PerS = Annotated[float, _units("m²/s")]
+M2 = Annotated[float, _units("m²")]
+Ratio = Annotated[float, _units("-")]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(
+        extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True
+    )
+
+
+# --- vehicle ------------------------------------------------------------------------------------
+
+
+def _T2(name: str, typ_unit: str, desc: str) -> Any:
+    return Q(typ_unit, TABLE2[name].value, "paper Table 2", desc)
+
+
+class PaperVehicle(_Model):
+    """The paper's three-mass vehicle in its own notation (eqs. 1–3, Tables 1–2)."""
+
+    kind: Literal["paper"] = "paper"
+    m1: Kg = Q("kg", MASSES["ice"][0], "paper Table 1 (ICE)", "unsprung mass", gt=0)
+    m2: Kg = Q("kg", MASSES["ice"][1], "paper Table 1 (ICE)", "sprung mass", gt=0)
+    m3: Kg = Q("kg", MASSES["ice"][2], "paper Table 1 (ICE)", "powertrain mass", gt=0)
+    x1: NperM = _T2("x1", "N/m", "tyre stiffness, linear")
+    x2: NperM2 = _T2("x2", "N/m²", "tyre stiffness, quadratic")
+    x3: NperM3 = _T2("x3", "N/m³", "tyre stiffness, cubic")
+    x4: NperM = _T2("x4", "N/m", "suspension stiffness, linear")
+    x5: NperM3 = _T2("x5", "N/m³", "suspension stiffness, cubic")
+    x6: NperM = _T2("x6", "N/m", "mount stiffness, linear")
+    x7: NperM3 = _T2("x7", "N/m³", "mount stiffness, cubic")
+    x8: NsPerM = Field(
+        TABLE2["x8"].value, ge=0, description="tyre damping, linear",
+        json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
+    )  # fmt: skip
+    x9: NsPerM = Field(
+        TABLE2["x9"].value, ge=0, description="suspension damping, linear",
+        json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
+    )  # fmt: skip
+    x10: Ns2PerM2 = Field(
+        TABLE2["x10"].value, ge=0, description="suspension damping, quadratic-sign",
+        json_schema_extra={"unit": "N s²/m²", "source": "paper Table 2"},
+    )  # fmt: skip
+    x11: NsPerM = Field(
+        TABLE2["x11"].value, ge=0, description="mount damping, linear",
+        json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
+    )  # fmt: skip
+    x12: Ns2PerM2 = Field(
+        TABLE2["x12"].value, ge=0, description="mount damping, quadratic-sign",
+        json_schema_extra={"unit": "N s²/m²", "source": "paper Table 2"},
+    )  # fmt: skip
+    force_law: Literal["corrected", "as-printed"] = Field(
+        "corrected",
+        description="eq. 2 as corrected by Table 2's units, or as printed",
+        json_schema_extra={"unit": "", "source": "SPEC §2 (correction of eq. 2)"},
+    )
+
+    def chain(self) -> Chain:
+        x = {f"x{i}": getattr(self, f"x{i}") for i in range(1, 13)}
+        return paper_chain((self.m1, self.m2, self.m3), x, self.force_law)
+
+
+class ElementSpec(_Model):
+    """One element of a general chain."""
+
+    name: str = Field(description="label, e.g. 'tyre'")
+    spring: list[float] = Field(
+        description="spring coefficients of D, D², D³, … [N/m, N/m², N/m³, …]", min_length=1
+    )
+    damper: list[Annotated[float, Field(ge=0)]] = Field(
+        description="damper coefficients of Ḋ, Ḋ|Ḋ|, … [N s/m, N s²/m², …]", min_length=1
+    )
+
+
+class ChainVehicle(_Model):
+    """Any number of masses from the road up, element i below mass i (SPEC §2)."""
+
+    kind: Literal["chain"] = "chain"
+    masses: list[Annotated[Kg, Field(gt=0)]] = Field(min_length=1, description="[kg]")
+    mass_names: list[str] = Field(default_factory=list)
+    elements: list[ElementSpec]
+    forced: int = Field(-1, description="mass index carrying F_in (default: top mass)")
+
+    def chain(self) -> Chain:
+        els = tuple(
+            Element(e.name, SpringLaw(tuple(e.spring)), DamperLaw(tuple(e.damper)))
+            for e in self.elements
+        )
+        return Chain(tuple(self.masses), els, tuple(self.mass_names), self.forced)
+
+
+# --- road ---------------------------------------------------------------------------------------
+
+_ASSUMED = "assumption (not given by the paper; SPEC §3)"
+
+
+class PaperRoad(_Model):
+    """The paper's polyharmonic road, eqs. 6–8: ``A(f) = (A0 + B0 f)/v``."""
+
+    kind: Literal["paper"] = "paper"
+    speed: MPS = Q("m/s", 20.0, _ASSUMED, "vehicle speed v", gt=0)
+    A0: M2PerS = Q("m²/s", 2e-2, _ASSUMED, "amplitude law constant", ge=0)
+    B0: M2 = Q("m²", 4e-5, _ASSUMED, "amplitude law slope", ge=0)
+    harmonics: int = Field(
+        83, ge=1, le=100_000, json_schema_extra={"unit": "", "source": "paper §1.4"}
+    )
+    f_min: Hertz = Q("Hz", 0.05, "paper §1.4", "lowest harmonic", gt=0)
+    f_max: Hertz = Q("Hz", 500.0, "paper §1.4", "highest harmonic", gt=0)
+    spacing: Literal["linear", "log"] = Field(
+        "linear", json_schema_extra={"unit": "", "source": _ASSUMED}
+    )
+    seed: int = Field(
+        1, ge=0, json_schema_extra={"unit": "", "source": "assumption (phases, eq. 8)"}
+    )
+
+    def series(self) -> HarmonicSeries:
+        return paper_road(speed=self.speed, A0=self.A0, B0=self.B0, harmonics=self.harmonics,
+                          f_min=self.f_min, f_max=self.f_max, spacing=self.spacing,
+                          seed=self.seed)  # fmt: skip
+
+
+class IsoRoad(_Model):
+    """ISO 8608 class road (beyond the paper, SPEC §3)."""
+
+    kind: Literal["iso8608"] = "iso8608"
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
+    speed: MPS = Q("m/s", 20.0, "assumption", "vehicle speed", gt=0)
+    harmonics: int = Field(200, ge=1, le=100_000)
+    f_min: Hertz = Q("Hz", 0.5, "assumption", "lowest harmonic", gt=0)
+    f_max: Hertz = Q("Hz", 50.0, "assumption", "highest harmonic", gt=0)
+    spacing: Literal["linear", "log"] = "log"
+    waviness: Ratio = Q("-", 2.0, "ISO 8608", "PSD exponent w", gt=0)
+    seed: int = Field(1, ge=0)
+
+    def series(self) -> HarmonicSeries:
+        return iso8608_road(road_class=self.road_class, speed=self.speed,
+                            harmonics=self.harmonics, f_min=self.f_min, f_max=self.f_max,
+                            spacing=self.spacing, waviness=self.waviness,
+                            seed=self.seed)  # fmt: skip
+
+
+class TableRoad(_Model):
+    """An explicit harmonic table: ``q0 = Σ a_k sin(2π f_k t + φ_k)``."""
+
+    kind: Literal["table"] = "table"
+    frequencies: list[Annotated[Hertz, Field(ge=0)]] = Field(description="[Hz]", min_length=1)
+    amplitudes: list[Meter] = Field(description="[m]", min_length=1)
+    phases: list[float] = Field(description="[rad]", min_length=1)
+
+    def series(self) -> HarmonicSeries:
+        return HarmonicSeries(self.frequencies, self.amplitudes, self.phases)
+
+
+# --- powertrain -----------------------------------------------------------------------------
+
+
+class IcePowertrain(_Model):
+    """Inline four, second-order inertial force (eq. 4)."""
+
+    kind: Literal["ice"] = "ice"
+    rpm: RPM = Q("rpm", 1500.0, "paper §2", "crankshaft speed", gt=0)
+    reciprocating_mass: Kg = Q("kg", 1.0, "paper §2", "m_k per cylinder", ge=0)
+    crank_radius: Meter = Q(
+        "m", 0.0464, "assumption (stroke 92.8 mm, a common 2.0 L four; SPEC §3)", "r", gt=0
+    )
+    rod_ratio: Ratio = Q("-", 0.30, "assumption (car engines 0.28–0.33; SPEC §3)", "λ = r/l",
+                         gt=0, lt=1)  # fmt: skip
+
+    def series(self) -> HarmonicSeries:
+        return ice_force(rpm=self.rpm, reciprocating_mass=self.reciprocating_mass,
+                         crank_radius=self.crank_radius, rod_ratio=self.rod_ratio)  # fmt: skip
+
+
+class EmPowertrain(_Model):
+    """Electric-motor harmonics (eq. 5). Defaults: the paper's §2 set, used for its results."""
+
+    kind: Literal["em"] = "em"
+    rpm: RPM = Q("rpm", 1500.0, "paper §2", "rotor speed", gt=0)
+    power: Watt = Q("W", 150e3, "paper §2", "rated power P_e", ge=0)
+    k_r: Ratio = Q("-", 0.1, "paper §2 (§1.3 gives 0.05)", "radial coefficient", ge=0)
+    eps: list[Annotated[Ratio, Field(ge=0)]] = Field(
+        default_factory=lambda: [0.01, 0.01, 0.01],
+        min_length=1,
+        json_schema_extra={"unit": "-", "source": "paper §2 (§1.3 gives 0.02, 0.01, 0.005)"},
+    )
+    phases: list[float] | None = Field(
+        None, json_schema_extra={"unit": "rad", "source": "assumption: all 0 (SPEC §3)"}
+    )
+    poles: int = Field(8, ge=2, json_schema_extra={"unit": "", "source": "paper §2"})
+    order_basis: Literal["shaft", "electromagnetic"] = Field(
+        "shaft", json_schema_extra={"unit": "", "source": "paper eq. 5 literal (SPEC §3)"}
+    )
+
+    def series(self) -> HarmonicSeries:
+        return em_force(rpm=self.rpm, power=self.power, k_r=self.k_r, eps=tuple(self.eps),
+                        phases=None if self.phases is None else tuple(self.phases),
+                        poles=self.poles, order_basis=self.order_basis)  # fmt: skip
+
+
+class NoPowertrain(_Model):
+    """No powertrain force (road only)."""
+
+    kind: Literal["none"] = "none"
+
+    def series(self) -> HarmonicSeries:
+        return HarmonicSeries([], [], [])
+
+
+# --- solver and analysis --------------------------------------------------------------------
+
+
+class SolverSpec(_Model):
+    """Fixed-step RK4 (paper §2)."""
+
+    dt: Second = Q("s", 1e-3, "paper §2", "output step", gt=0)
+    steps: int = Field(20_000, ge=1, le=10**9, json_schema_extra={"unit": "", "source": "paper §2"})
+    substeps: int = Field(
+        1, ge=1, le=10_000, json_schema_extra={"unit": "", "source": "paper §2 (none)"}
+    )
+    max_deflection: Meter = Q("m", 1.0, "assumption (divergence bound)", "largest |D|", gt=0)
+    max_rate: MPS = Q("m/s", 1e3, "assumption (divergence bound)", "largest |Ḋ|", gt=0)
+
+    def settings(self) -> Solver:
+        return Solver(dt=self.dt, steps=self.steps, substeps=self.substeps,
+                      max_deflection=self.max_deflection, max_rate=self.max_rate)  # fmt: skip
+
+
+class AnalysisSpec(_Model):
+    """Welch and coherence settings for the frequency-domain analysis (SPEC §6)."""
+
+    nperseg: int = Field(
+        2048,
+        ge=8,
+        json_schema_extra={
+            "unit": "samples",
+            "source": "assumption: ≈18 averages over 20 s, whose bias ≈1/n_d matches the "
+            "paper's Fig. 5 level",
+        },
+    )
+    noverlap: int | None = Field(None, ge=0, description="default nperseg // 2")
+    window: Literal["hann", "hamming", "boxcar", "blackman"] = "hann"
+    f_min: Hertz = Q("Hz", 0.05, "paper §2", "lowest frequency shown", ge=0)
+    f_max: Hertz = Q("Hz", 500.0, "paper §2", "highest frequency shown", gt=0)
+    input_order: list[Literal["force", "road"]] = Field(
+        default_factory=lambda: ["force", "road"],
+        json_schema_extra={"source": "paper Fig. 4 (x1 = F_in, x2 = q0)"},
+    )
+
+
+Vehicle = Annotated[PaperVehicle | ChainVehicle, Field(discriminator="kind")]
+Road = Annotated[PaperRoad | IsoRoad | TableRoad, Field(discriminator="kind")]
+Powertrain = Annotated[IcePowertrain | EmPowertrain | NoPowertrain, Field(discriminator="kind")]
+
+
+class Scenario(_Model):
+    """One study case: what to simulate and how to analyse it."""
+
+    name: str = "scenario"
+    description: str = ""
+    vehicle: Vehicle = Field(default_factory=PaperVehicle)
+    road: Road = Field(default_factory=PaperRoad)
+    powertrain: Powertrain = Field(default_factory=IcePowertrain)
+    solver: SolverSpec = Field(default_factory=SolverSpec)
+    analysis: AnalysisSpec = Field(default_factory=AnalysisSpec)
+
+    @property
+    def label(self) -> str:
+        """Powertrain label used in tables: ``"ice"``, ``"em"`` or ``"none"``."""
+        return self.powertrain.kind
+
+
+# --- boundary ---------------------------------------------------------------------------------
+
+
+def _loc(loc: tuple[Any, ...]) -> str:
+    parts = [str(p) for p in loc if p not in ("paper", "chain", "iso8608", "table", "ice", "em",
+                                              "none", "function-after", "function-before")]  # fmt: skip
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if p.isdigit() else (("." if out else "") + p)
+    return out or "scenario"
+
+
+def _input_error(e: ValidationError, prefix: str = "") -> InputError:
+    err = e.errors(include_url=False)[0]
+    field = _loc(err["loc"])
+    if prefix:
+        field = f"{prefix}.{field}" if field != "scenario" else prefix
+    msg = err["msg"].removeprefix("Value error, ")
+    if err["type"] == "extra_forbidden":
+        return InputError(field, err.get("input"), "a known key (unknown key)",
+                          "check the spelling against docs/scenario-format.md")  # fmt: skip
+    if err["type"] == "missing":
+        return InputError(field, None, "present (required)", "add it")
+    if err["type"] == "union_tag_invalid" or err["type"] == "union_tag_not_found":
+        return InputError(field + ".kind", err.get("input", {}).get("kind") if isinstance(
+            err.get("input"), dict) else None, msg.split(" (")[0].replace("Input tag", "a tag"))
+    if " is not allowed: must be " in msg:  # our InputError re-raised inside a validator
+        return InputError(field, err.get("input"), msg.split(" is not allowed: must be ", 1)[1])
+    return InputError(field, err.get("input"), msg[0].lower() + msg[1:] if msg else "valid")
+
+
+def parse_scenario(data: dict[str, Any], *, source: str = "") -> Scenario:
+    """Validate a mapping (e.g. parsed TOML) into a :class:`Scenario`.
+
+    Raises
+    ------
+    InputError
+        Naming the first offending field, its value and the allowed range.
+    """
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as e:
+        raise _input_error(e) from None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a TOML scenario file."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("SCENARIO", str(p), "an existing TOML file") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise InputError("SCENARIO", str(p), f"a readable UTF-8 TOML file ({e})") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputError("SCENARIO", str(p), f"valid TOML ({e})") from None
+    return parse_scenario(data, source=str(p))
+
+
+def _drop_none(d: Any) -> Any:
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list):
+        return [_drop_none(v) for v in d]
+    return d
+
+
+def dump_scenario(s: Scenario) -> str:
+    """TOML text of a scenario; ``parse_scenario(tomllib.loads(dump_scenario(s))) == s``."""
+    return tomli_w.dumps(_drop_none(s.model_dump(mode="python")))
+
+
+def build(s: Scenario) -> tuple[Case, Solver]:
+    """The physics objects of a scenario, with cross-field checks (e.g. Nyquist)."""
+    solver = s.solver.settings()
+    case = Case(s.vehicle.chain(), s.road.series(), s.powertrain.series())
+    case.check_grid(solver)
+    a = s.analysis
+    noverlap = a.nperseg // 2 if a.noverlap is None else a.noverlap
+    if a.nperseg > solver.steps + 1:
+        raise InputError("analysis.nperseg", a.nperseg, f"<= solver.steps + 1 = {solver.steps + 1}",
+                         "lower nperseg or run longer")  # fmt: skip
+    if noverlap >= a.nperseg:
+        raise InputError("analysis.noverlap", noverlap, f"< analysis.nperseg = {a.nperseg}")
+    if a.f_max <= a.f_min:
+        raise InputError("analysis.f_max", a.f_max, f"> analysis.f_min = {a.f_min}")
+    if sorted(a.input_order) != ["force", "road"]:
+        raise InputError("analysis.input_order", a.input_order, "['force', 'road'] in any order")
+    return case, solver
+
+
+def paper_scenario(powertrain: Literal["ice", "em"]) -> Scenario:
+    """The paper's ICE or EM study with the built-in defaults (Tables 1–2, §2, SPEC §3)."""
+    if powertrain == "ice":
+        m = MASSES["ice"]
+        pt: Any = IcePowertrain()
+        desc = "Paper's ICE vehicle (Tables 1-2), paper road law with assumed A0, B0, v"
+    elif powertrain == "em":
+        m = MASSES["em"]
+        pt = EmPowertrain()
+        desc = "Paper's EM vehicle (Tables 1-2), paper road law with assumed A0, B0, v"
+    else:
+        raise InputError("powertrain", powertrain, "'ice' or 'em'")
+    veh = PaperVehicle(m1=m[0], m2=m[1], m3=m[2])
+    return Scenario(name=f"paper-{powertrain}", description=desc, vehicle=veh, powertrain=pt)
+
+
+def _other_paper_source(name: str, val: Any) -> str | None:
+    """The EM masses of Table 1 differ from the ICE defaults but are still the paper's."""
+    if name in ("m1", "m2", "m3") and val == MASSES["em"][int(name[1]) - 1]:
+        return "paper Table 1 (EM)"
+    return None
+
+
+def sourced_fields(s: Scenario) -> Iterator[tuple[str, Any, str, str]]:
+    """``(field, value, unit, source)`` for every documented field of a scenario."""
+
+    def walk(model: BaseModel, prefix: str) -> Iterator[tuple[str, Any, str, str]]:
+        for name, info in type(model).model_fields.items():
+            val = getattr(model, name)
+            path = f"{prefix}.{name}" if prefix else name
+            if isinstance(val, BaseModel):
+                yield from walk(val, path)
+                continue
+            extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+            if "source" in extra:
+                src = str(extra["source"])
+                if name in model.model_fields_set and src.startswith(("paper", "assumption")):
+                    default = info.get_default(call_default_factory=True)
+                    if val != default:
+                        src = _other_paper_source(name, val) or "user input"
+                yield path, val, str(extra.get("unit", "")), src
+
+    yield from walk(s, "")
+
+
+def assumptions(s: Scenario) -> list[tuple[str, Any, str, str]]:
+    """The fields whose value is an assumption (not from the paper, not from the user)."""
+    out = [row for row in sourced_fields(s) if row[3].startswith("assumption")]
+    return [r for r in out if not (isinstance(r[1], float) and math.isnan(r[1]))]
