@@ -159,9 +159,7 @@ class Chain:
             if not (np.isfinite(m) and m > 0):
                 raise InputError(f"vehicle.masses[{j}]", m, "a finite mass > 0 kg")
         if len(self.elements) != n:
-            raise InputError(
-                "vehicle.elements", len(self.elements), f"exactly {n} (one per mass)"
-            )
+            raise InputError("vehicle.elements", len(self.elements), f"exactly {n} (one per mass)")
         names = tuple(self.mass_names) or tuple(f"m{j + 1}" for j in range(n))
         object.__setattr__(self, "mass_names", names)
         forced = self.forced if self.forced >= 0 else n + self.forced

@@ -285,17 +285,15 @@ def main() -> None:
     except KeyboardInterrupt:
         err_console.print("ridetherm: interrupted")
         sys.exit(130)
-    except Exception as e:  # click usage errors and anything unexpected
-        import click
-
-        if isinstance(e, click.exceptions.UsageError):
-            msg = e.format_message()
-            hint = f" (try `{e.ctx.command_path} --help`)" if e.ctx is not None else ""
-            err_console.print(f"ridetherm: error: {msg}{hint}")
-            sys.exit(2)
-        if isinstance(e, click.exceptions.ClickException):
-            err_console.print(f"ridetherm: error: {e.format_message()}")
-            sys.exit(e.exit_code)
+    except Exception as e:  # usage errors of the CLI parser, and anything unexpected
+        if type(e).__name__ == "NoArgsIsHelpError" and getattr(e, "ctx", None) is not None:
+            out_console.print(e.ctx.get_help())
+            sys.exit(0)
+        if hasattr(e, "format_message") and hasattr(e, "exit_code"):  # click-style error
+            ctx = getattr(e, "ctx", None)
+            hint = f" (see `{ctx.command_path} --help`)" if ctx is not None else ""
+            err_console.print(f"ridetherm: error: {e.format_message()}{hint}")
+            sys.exit(int(e.exit_code))
         if _STATE["debug"]:
             traceback.print_exc()
         else:

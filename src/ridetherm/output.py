@@ -42,8 +42,12 @@ def prepare_out(out: Path | None, command: str, *, overwrite: bool, guard: Seque
     if out.exists() and not overwrite:
         taken = [g for g in guard if (out / g).exists()]
         if taken:
-            raise InputError("--out", str(out), f"a folder without earlier results (holds {taken[0]})",
-                             "pass --overwrite to replace them, or name another folder")  # fmt: skip
+            raise InputError(
+                "--out",
+                str(out),
+                f"a folder without earlier results (it holds {taken[0]})",
+                "pass --overwrite to replace them, or name another folder",
+            )
     out.mkdir(parents=True, exist_ok=True)
     return out
 

@@ -19,7 +19,14 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import tomli_w
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    model_validator,
+)
 
 from .chain import Chain, DamperLaw, Element, SpringLaw
 from .errors import InputError
@@ -30,6 +37,7 @@ from .units import to_si
 
 __all__ = [
     "Scenario",
+    "analysis_settings",
     "assumptions",
     "build",
     "dump_scenario",
@@ -335,6 +343,18 @@ class Scenario(_Model):
     solver: SolverSpec = Field(default_factory=SolverSpec)
     analysis: AnalysisSpec = Field(default_factory=AnalysisSpec)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _default_kinds(cls, data: Any) -> Any:
+        """A section without ``kind`` is the paper's: vehicle/road ``"paper"``, ICE engine."""
+        if isinstance(data, dict):
+            data = dict(data)
+            for key, kind in (("vehicle", "paper"), ("road", "paper"), ("powertrain", "ice")):
+                sec = data.get(key)
+                if isinstance(sec, dict) and "kind" not in sec:
+                    data[key] = {"kind": kind, **sec}
+        return data
+
     @property
     def label(self) -> str:
         """Powertrain label used in tables: ``"ice"``, ``"em"`` or ``"none"``."""
@@ -344,9 +364,12 @@ class Scenario(_Model):
 # --- boundary ---------------------------------------------------------------------------------
 
 
+_KIND_TAGS = ("paper", "chain", "iso8608", "table", "ice", "em", "none")
+
+
 def _loc(loc: tuple[Any, ...]) -> str:
-    parts = [str(p) for p in loc if p not in ("paper", "chain", "iso8608", "table", "ice", "em",
-                                              "none", "function-after", "function-before")]  # fmt: skip
+    """Dotted field path of a pydantic error location, without union tags."""
+    parts = [str(p) for p in loc if p not in _KIND_TAGS and not str(p).startswith("function-")]
     out = ""
     for p in parts:
         out += f"[{p}]" if p.isdigit() else (("." if out else "") + p)
@@ -365,8 +388,11 @@ def _input_error(e: ValidationError, prefix: str = "") -> InputError:
     if err["type"] == "missing":
         return InputError(field, None, "present (required)", "add it")
     if err["type"] == "union_tag_invalid" or err["type"] == "union_tag_not_found":
-        return InputError(field + ".kind", err.get("input", {}).get("kind") if isinstance(
-            err.get("input"), dict) else None, msg.split(" (")[0].replace("Input tag", "a tag"))
+        return InputError(
+            field + ".kind",
+            err.get("input", {}).get("kind") if isinstance(err.get("input"), dict) else None,
+            msg.split(" (")[0].replace("Input tag", "a tag"),
+        )
     if " is not allowed: must be " in msg:  # our InputError re-raised inside a validator
         return InputError(field, err.get("input"), msg.split(" is not allowed: must be ", 1)[1])
     return InputError(field, err.get("input"), msg[0].lower() + msg[1:] if msg else "valid")
@@ -420,10 +446,16 @@ def build(s: Scenario) -> tuple[Case, Solver]:
     solver = s.solver.settings()
     case = Case(s.vehicle.chain(), s.road.series(), s.powertrain.series())
     case.check_grid(solver)
+    return case, solver
+
+
+def analysis_settings(s: Scenario) -> dict[str, Any]:
+    """Welch settings of a scenario's frequency analysis, checked against its record."""
     a = s.analysis
+    n = s.solver.steps + 1
     noverlap = a.nperseg // 2 if a.noverlap is None else a.noverlap
-    if a.nperseg > solver.steps + 1:
-        raise InputError("analysis.nperseg", a.nperseg, f"<= solver.steps + 1 = {solver.steps + 1}",
+    if a.nperseg > n:
+        raise InputError("analysis.nperseg", a.nperseg, f"<= solver.steps + 1 = {n} samples",
                          "lower nperseg or run longer")  # fmt: skip
     if noverlap >= a.nperseg:
         raise InputError("analysis.noverlap", noverlap, f"< analysis.nperseg = {a.nperseg}")
@@ -431,7 +463,8 @@ def build(s: Scenario) -> tuple[Case, Solver]:
         raise InputError("analysis.f_max", a.f_max, f"> analysis.f_min = {a.f_min}")
     if sorted(a.input_order) != ["force", "road"]:
         raise InputError("analysis.input_order", a.input_order, "['force', 'road'] in any order")
-    return case, solver
+    return {"nperseg": a.nperseg, "noverlap": noverlap, "window": a.window,
+            "f_range": (a.f_min, a.f_max), "input_order": list(a.input_order)}  # fmt: skip
 
 
 def paper_scenario(powertrain: Literal["ice", "em"]) -> Scenario:

@@ -108,7 +108,8 @@ class Case:
                 raise InputError(
                     name,
                     round(s.f_max, 6),
-                    f"<= the Nyquist frequency 1/(2 dt) = {nyq:g} Hz of solver.dt = {solver.dt:g} s",
+                    f"<= the Nyquist frequency 1/(2 dt) = {nyq:g} Hz "
+                    f"of solver.dt = {solver.dt:g} s",
                     f"set solver.dt <= {0.5 / s.f_max:.3g} s or lower the excitation frequency",
                 )
 

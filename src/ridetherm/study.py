@@ -57,7 +57,9 @@ def run_scenarios(
     solver = built[0][1]
     for s, (_, sv) in zip(scenarios, built, strict=True):
         if sv != solver:
-            raise InputError(f"{s.name}: solver", sv, f"the same solver settings as {scenarios[0].name}")
+            raise InputError(
+                f"{s.name}: solver", sv, f"the same solver settings as {scenarios[0].name}"
+            )
     cases = tuple(c for c, _ in built)
     result = simulate(cases, solver, store=store, progress=progress)
     return Study(tuple(scenarios), cases, solver, result)
@@ -176,7 +178,9 @@ def adaptive_check(
     def force(t):
         return float(case.force(np.array([t]))[0][0])
 
-    _, _, acc, ok, msg = solve_adaptive(p.masses, p.spring, p.damper, p.forced, road, force,
-                                        t_eval, rtol=rtol, atol=atol,
-                                        max_step=0.25 / max(case.road.f_max, case.force.f_max, 1.0))  # fmt: skip
+    f_top = max(case.road.f_max, case.force.f_max, 1.0)
+    _, _, acc, ok, msg = solve_adaptive(
+        p.masses, p.spring, p.damper, p.forced, road, force, t_eval,
+        rtol=rtol, atol=atol, max_step=0.25 / f_top,
+    )  # fmt: skip
     return fixed, {"energy": acc[-1, 1:], "work_in": acc[-1, 0], "success": ok, "message": msg}

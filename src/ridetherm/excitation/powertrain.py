@@ -105,9 +105,7 @@ def em_force(
     if phases is None:
         phases = (0.0,) * len(eps)
     if len(phases) != len(eps):
-        raise InputError(
-            "powertrain.phases", len(phases), f"one phase per ε_p ({len(eps)})"
-        )
+        raise InputError("powertrain.phases", len(phases), f"one phase per ε_p ({len(eps)})")
     if not (isinstance(poles, int | np.integer) and poles >= 2 and poles % 2 == 0):
         raise InputError("powertrain.poles", poles, "an even integer >= 2")
     w = rpm_to_rad_s(rpm)

@@ -26,9 +26,7 @@ __all__ = [
 #: classes A–H (ISO 8608:2016, Table 1; SPEC §3).
 ISO8608_GD0: dict[str, float] = {
     c: g * 1e-6
-    for c, g in zip(
-        "ABCDEFGH", (16, 64, 256, 1024, 4096, 16384, 65536, 262144), strict=True
-    )
+    for c, g in zip("ABCDEFGH", (16, 64, 256, 1024, 4096, 16384, 65536, 262144), strict=True)
 }
 
 

@@ -1,0 +1,5 @@
+"""``python -m ridetherm`` — same as the ``ridetherm`` console script."""
+
+from .cli import main
+
+main()

@@ -1,0 +1,161 @@
+"""The command-line contract: outputs, exit codes, one-line errors, no silent overwrite."""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from ridetherm import cli
+from ridetherm.presets import TABLE3
+from ridetherm.scenario import load_scenario, paper_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_cli(args, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", ["ridetherm", *map(str, args)])
+    cli._STATE["debug"] = False
+    with pytest.raises(SystemExit) as e:
+        cli.main()
+        raise SystemExit(0)
+    cap = capsys.readouterr()
+    return e.value.code or 0, cap.out, cap.err
+
+
+@pytest.fixture(scope="module")
+def paper_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    mp = pytest.MonkeyPatch()
+    mp.setattr(sys, "argv", ["ridetherm", "paper", "--out", str(out), "--overwrite"])
+    with pytest.raises(SystemExit) as e:
+        cli.main()
+        raise SystemExit(0)
+    mp.undo()
+    assert (e.value.code or 0) == 0
+    return out
+
+
+def read_csv(p):
+    with open(p, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_paper_reproduces_table3_within_factor_3_and_claims(paper_out):
+    rows = read_csv(paper_out / "table3.csv")
+    assert {"powertrain", "element", "rms_W", "mean_W", "energy_J", "paper_rms_W"} <= set(rows[0])
+    assert len(rows) == 6
+    got = {(r["powertrain"], r["element"]): float(r["rms_W"]) for r in rows}
+    for (p, el), v in got.items():
+        assert (
+            float(
+                next(r for r in rows if (r["powertrain"], r["element"]) == (p, el))["paper_rms_W"]
+            )
+            == TABLE3[p][el]
+        )
+        assert 1 / 3 < v / TABLE3[p][el] < 3, (p, el, v)
+    for p in ("ice", "em"):
+        assert got[(p, "tyre")] > got[(p, "suspension")] > got[(p, "mount")]
+    assert got[("em", "tyre")] > got[("ice", "tyre")]
+    assert got[("em", "suspension")] < got[("ice", "suspension")]
+    assert got[("em", "mount")] < got[("ice", "mount")]
+    for r in rows:
+        assert math.isfinite(float(r["mean_W"])) and float(r["energy_J"]) > 0
+
+
+def test_paper_writes_inputs_and_figures(paper_out):
+    for f in ("inputs.csv", "paper-ice.toml", "paper-em.toml", "fig3_em_mount_power.png"):
+        assert (paper_out / f).stat().st_size > 0, f
+    inputs = read_csv(paper_out / "inputs.csv")
+    src = {(r["scenario"], r["field"]): r["source"] for r in inputs}
+    assert src[("paper-ice", "road.A0")].startswith("assumption")
+    assert src[("paper-em", "vehicle.m2")] == "paper Table 1 (EM)"
+    assert src[("paper-ice", "vehicle.x8")] == "paper Table 2"
+
+
+def test_paper_refuses_to_overwrite(paper_out, monkeypatch, capsys):
+    before = (paper_out / "table3.csv").read_bytes()
+    code, _, err = run_cli(["paper", "--out", paper_out], monkeypatch, capsys)
+    assert code == 2
+    assert "--overwrite" in err and len(err.strip().splitlines()) == 1
+    assert (paper_out / "table3.csv").read_bytes() == before
+
+
+def test_default_out_folders_never_collide(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    scen = tmp_path / "s.toml"
+    scen.write_text("[solver]\nsteps = 200\n[road]\nharmonics = 5\n")
+    for _ in range(2):
+        code, _, err = run_cli(["run", scen, "--no-plots"], monkeypatch, capsys)
+        assert code == 0, err
+    folders = sorted((tmp_path / "ridetherm-out").iterdir())
+    assert len(folders) == 2 and all((f / "summary.csv").exists() for f in folders)
+
+
+def test_run_writes_summary_and_histories(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "o"
+    code, _, err = run_cli(
+        ["run", ROOT / "scenarios" / "explicit-road.toml", "--out", out, "--histories"],
+        monkeypatch, capsys,
+    )  # fmt: skip
+    assert code == 0, err
+    rows = read_csv(out / "summary.csv")
+    assert [r["element"] for r in rows] == ["tyre", "suspension", "mount"]
+    assert all(r["powertrain"] == "ice" for r in rows)
+    hist = read_csv(out / "histories.csv")
+    assert len(hist) == 5001 and "P_mount_W" in hist[0]
+    assert all(float(h["P_tyre_W"]) >= 0 for h in hist)
+
+
+def test_shipped_scenarios_equal_the_presets():
+    assert load_scenario(ROOT / "scenarios" / "paper-ice.toml") == paper_scenario("ice")
+    assert load_scenario(ROOT / "scenarios" / "paper-em.toml") == paper_scenario("em")
+    with open(ROOT / "scenarios" / "explicit-road.toml", "rb") as f:
+        assert tomllib.load(f)["road"]["kind"] == "table"
+
+
+BAD = [
+    ("[vehicle]\nm1 = 0.0\n", "vehicle.m1"),
+    ("[vehicle]\nm2 = -1600.0\n", "vehicle.m2"),
+    ("[vehicle]\nx8 = nan\n", "vehicle.x8"),
+    ("[vehicle]\nx1 = inf\n", "vehicle.x1"),
+    ("[solver]\ndt = 0.0\n", "solver.dt"),
+    ("[solver]\ndt = -1e-3\n", "solver.dt"),
+    ("[road]\nspeeed = 20.0\n", "road.speeed"),
+    ("[road]\nf_max = 800.0\n", "road.f_max"),
+    ("bogus = 1\n", "bogus"),
+]
+
+
+@pytest.mark.parametrize(("text", "field"), BAD)
+def test_bad_input_one_line_exit_2(text, field, tmp_path, monkeypatch, capsys):
+    scen = tmp_path / "bad.toml"
+    scen.write_text(text)
+    out = tmp_path / "o"
+    code, _, err = run_cli(["run", scen, "--out", out], monkeypatch, capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], err
+    assert "Traceback" not in err
+    assert not (out / "summary.csv").exists()
+
+
+def test_divergence_exit_1_names_time_and_element(tmp_path, monkeypatch, capsys):
+    scen = tmp_path / "div.toml"
+    scen.write_text("[road]\nf_max = 45.0\n[solver]\ndt = 0.01\nsteps = 400\n")
+    out = tmp_path / "o"
+    code, _, err = run_cli(["run", scen, "--out", out], monkeypatch, capsys)
+    assert code == 1
+    assert "diverged at t = " in err and "'tyre'" in err and len(err.strip().splitlines()) == 1
+    assert not (out / "summary.csv").exists()
+
+
+def test_help_is_useful(monkeypatch, capsys):
+    code, out, _ = run_cli(["--help"], monkeypatch, capsys)
+    assert code == 0 and "paper" in out and "run" in out
+    code, out, _ = run_cli(["run", "--help"], monkeypatch, capsys)
+    assert code == 0 and "--out" in out and "--overwrite" in out
