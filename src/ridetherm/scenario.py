@@ -182,16 +182,19 @@ class PaperRoad(_Model):
     A0: M2PerS = Q("m²/s", 2e-2, _ASSUMED, "amplitude law constant", ge=0)
     B0: M2 = Q("m²", 4e-5, _ASSUMED, "amplitude law slope", ge=0)
     harmonics: int = Field(
-        83, ge=1, le=100_000, json_schema_extra={"unit": "", "source": "paper §1.4"}
-    )
+        83, ge=1, le=100_000, description="number of road harmonics N",
+        json_schema_extra={"unit": "", "source": "paper §1.4"},
+    )  # fmt: skip
     f_min: Hertz = Q("Hz", 0.05, "paper §1.4", "lowest harmonic", gt=0)
     f_max: Hertz = Q("Hz", 500.0, "paper §1.4", "highest harmonic", gt=0)
     spacing: Literal["linear", "log"] = Field(
-        "linear", json_schema_extra={"unit": "", "source": _ASSUMED}
-    )
+        "linear", description="spacing of the harmonic frequencies",
+        json_schema_extra={"unit": "", "source": _ASSUMED},
+    )  # fmt: skip
     seed: int = Field(
-        1, ge=0, json_schema_extra={"unit": "", "source": "assumption (phases, eq. 8)"}
-    )
+        1, ge=0, description="seed of the random phases ε_k = 2π(rnd − 0.5)",
+        json_schema_extra={"unit": "", "source": "assumption (phases, eq. 8)"},
+    )  # fmt: skip
 
     def series(self) -> HarmonicSeries:
         return paper_road(speed=self.speed, A0=self.A0, B0=self.B0, harmonics=self.harmonics,
@@ -203,14 +206,16 @@ class IsoRoad(_Model):
     """ISO 8608 class road (beyond the paper, SPEC §3)."""
 
     kind: Literal["iso8608"] = "iso8608"
-    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = "C"
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = Field(
+        "C", description="ISO 8608 class", json_schema_extra={"source": "assumption"}
+    )
     speed: MPS = Q("m/s", 20.0, "assumption", "vehicle speed", gt=0)
-    harmonics: int = Field(200, ge=1, le=100_000)
+    harmonics: int = Field(200, ge=1, le=100_000, description="number of harmonics")
     f_min: Hertz = Q("Hz", 0.5, "assumption", "lowest harmonic", gt=0)
     f_max: Hertz = Q("Hz", 50.0, "assumption", "highest harmonic", gt=0)
-    spacing: Literal["linear", "log"] = "log"
+    spacing: Literal["linear", "log"] = Field("log", description="frequency spacing")
     waviness: Ratio = Q("-", 2.0, "ISO 8608", "PSD exponent w", gt=0)
-    seed: int = Field(1, ge=0)
+    seed: int = Field(1, ge=0, description="seed of the random phases")
 
     def series(self) -> HarmonicSeries:
         return iso8608_road(road_class=self.road_class, speed=self.speed,
@@ -293,10 +298,14 @@ class SolverSpec(_Model):
     """Fixed-step RK4 (paper §2)."""
 
     dt: Second = Q("s", 1e-3, "paper §2", "output step", gt=0)
-    steps: int = Field(20_000, ge=1, le=10**9, json_schema_extra={"unit": "", "source": "paper §2"})
+    steps: int = Field(
+        20_000, ge=1, le=10**9, description="number of output steps (record = steps · dt)",
+        json_schema_extra={"unit": "", "source": "paper §2"},
+    )  # fmt: skip
     substeps: int = Field(
-        1, ge=1, le=10_000, json_schema_extra={"unit": "", "source": "paper §2 (none)"}
-    )
+        1, ge=1, le=10_000, description="RK4 steps per output step (internal step dt/substeps)",
+        json_schema_extra={"unit": "", "source": "paper §2 (none)"},
+    )  # fmt: skip
     max_deflection: Meter = Q("m", 1.0, "assumption (divergence bound)", "largest |D|", gt=0)
     max_rate: MPS = Q("m/s", 1e3, "assumption (divergence bound)", "largest |Ḋ|", gt=0)
 
@@ -311,14 +320,17 @@ class AnalysisSpec(_Model):
     nperseg: int = Field(
         2048,
         ge=8,
+        description="Welch segment length",
         json_schema_extra={
             "unit": "samples",
             "source": "assumption: ≈18 averages over 20 s, whose bias ≈1/n_d matches the "
             "paper's Fig. 5 level",
         },
     )
-    noverlap: int | None = Field(None, ge=0, description="default nperseg // 2")
-    window: Literal["hann", "hamming", "boxcar", "blackman"] = "hann"
+    noverlap: int | None = Field(None, ge=0, description="segment overlap; default nperseg // 2")
+    window: Literal["hann", "hamming", "boxcar", "blackman"] = Field(
+        "hann", description="Welch window", json_schema_extra={"source": "assumption"}
+    )
     f_min: Hertz = Q("Hz", 0.05, "paper §2", "lowest frequency shown", ge=0)
     f_max: Hertz = Q("Hz", 500.0, "paper §2", "highest frequency shown", gt=0)
     input_order: list[Literal["force", "road"]] = Field(
@@ -335,8 +347,8 @@ Powertrain = Annotated[IcePowertrain | EmPowertrain | NoPowertrain, Field(discri
 class Scenario(_Model):
     """One study case: what to simulate and how to analyse it."""
 
-    name: str = "scenario"
-    description: str = ""
+    name: str = Field("scenario", description="label of the scenario (file names, tables)")
+    description: str = Field("", description="free text shown in reports")
     vehicle: Vehicle = Field(default_factory=PaperVehicle)
     road: Road = Field(default_factory=PaperRoad)
     powertrain: Powertrain = Field(default_factory=IcePowertrain)
@@ -516,3 +528,55 @@ def assumptions(s: Scenario) -> list[tuple[str, Any, str, str]]:
     """The fields whose value is an assumption (not from the paper, not from the user)."""
     out = [row for row in sourced_fields(s) if row[3].startswith("assumption")]
     return [r for r in out if not (isinstance(r[1], float) and math.isnan(r[1]))]
+
+
+def schema_markdown() -> str:
+    """Markdown tables of every scenario field: type, unit, default, source, description.
+
+    ``docs/scenario-format.md`` embeds this text; a test keeps the two equal.
+    """
+    sections: list[tuple[str, type[BaseModel]]] = [
+        ("top level", Scenario),
+        ('[vehicle] kind = "paper"', PaperVehicle),
+        ('[vehicle] kind = "chain"', ChainVehicle),
+        ("[[vehicle.elements]] (chain)", ElementSpec),
+        ('[road] kind = "paper"', PaperRoad),
+        ('[road] kind = "iso8608"', IsoRoad),
+        ('[road] kind = "table"', TableRoad),
+        ('[powertrain] kind = "ice"', IcePowertrain),
+        ('[powertrain] kind = "em"', EmPowertrain),
+        ('[powertrain] kind = "none"', NoPowertrain),
+        ("[solver]", SolverSpec),
+        ("[analysis]", AnalysisSpec),
+    ]
+    out = []
+    for title, model in sections:
+        out.append(f"### {title}\n")
+        doc = (model.__doc__ or "").strip().splitlines()[0]
+        out.append(f"{doc}\n")
+        out.append("| field | unit | default | allowed | source | meaning |")
+        out.append("|---|---|---|---|---|---|")
+        for name, info in model.model_fields.items():
+            if model is Scenario and name in ("vehicle", "road", "powertrain", "solver",
+                                              "analysis"):  # fmt: skip
+                continue
+            extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+            default = info.get_default(call_default_factory=True)
+            if info.is_required():
+                default = "(required)"
+            elif isinstance(default, BaseModel):
+                default = "…"
+            allowed = []
+            for m in info.metadata:
+                for attr, sym in (("gt", ">"), ("ge", "≥"), ("lt", "<"), ("le", "≤")):
+                    if getattr(m, attr, None) is not None:
+                        allowed.append(f"{sym} {getattr(m, attr)}")
+            ann = str(info.annotation)
+            if "Literal" in ann:
+                allowed.append(ann[ann.index("Literal[") + 8 : ann.index("]")].replace("'", '"'))
+            out.append(
+                f"| `{name}` | {extra.get('unit', '')} | `{default!r}` | {', '.join(allowed)} "
+                f"| {extra.get('source', '')} | {info.description or ''} |"
+            )
+        out.append("")
+    return "\n".join(out)
