@@ -38,6 +38,7 @@ True
 
 from __future__ import annotations
 
+import itertools
 import math
 import numbers
 from collections.abc import Callable, Sequence
@@ -255,8 +256,10 @@ def _as_signals(x: object, field: str) -> np.ndarray:
 def _check_welch(
     n_samples: int, fs: object, nperseg: object, noverlap: object
 ) -> tuple[float, int, int]:
-    if not isinstance(fs, numbers.Real) or isinstance(fs, bool) or not (
-        math.isfinite(fs) and fs > 0
+    if (
+        not isinstance(fs, numbers.Real)
+        or isinstance(fs, bool)
+        or not (math.isfinite(fs) and fs > 0)
     ):
         raise InputError("fs", fs, "a finite number > 0 Hz", "give the sampling frequency")
     if not _is_int(nperseg) or nperseg < 2:
@@ -507,19 +510,17 @@ def _coherences_from_spectra(
     peak = auto.max(axis=-2, keepdims=True)
     powered = (auto > 0.0) & (auto > power_floor * peak)  # (..., f, n)
     inv_sqrt = np.zeros_like(auto)
-    np.divide(1.0, np.sqrt(auto, where=powered, out=np.zeros_like(auto)), out=inv_sqrt,
-              where=powered)
+    np.divide(
+        1.0, np.sqrt(auto, where=powered, out=np.zeros_like(auto)), out=inv_sqrt, where=powered
+    )
     coh = g * inv_sqrt[..., :, None] * inv_sqrt[..., None, :]  # complex coherency matrix
     on_x, on_y = powered[..., :q], powered[..., q:]
 
-    r = coh[..., :q, :q].copy()
-    r = 0.5 * (r + np.conj(np.swapaxes(r, -1, -2)))
+    r = coh[..., :q, :q]
+    r = 0.5 * (r + np.conj(np.swapaxes(r, -1, -2)))  # exactly Hermitian for eigvalsh
     idx = np.arange(q)
     r[..., idx, idx] = 1.0  # exact unit diagonal; identity rows for unpowered inputs
     s = coh[..., :q, q:]  # (..., f, q, p); zero rows/cols for unpowered signals
-
-    ordinary_inputs = np.abs(r) ** 2 * (on_x[..., :, None] & on_x[..., None, :])
-    ordinary = np.abs(s) ** 2
 
     lam_min = np.linalg.eigvalsh(r)[..., 0]
     regular = lam_min >= INPUT_COLLINEARITY_TOL  # (..., f)
@@ -535,18 +536,13 @@ def _coherences_from_spectra(
     mask_oi = on_x[..., :, None] & on_x[..., None, :]
     mask_o = on_x[..., :, None] & on_y[..., None, :]
     mask_m = on_y & np.any(on_x, axis=-1, keepdims=True) & regular[..., None]
-    mask_p = (
-        mask_o
-        & regular[..., None, None]
-        & (cond_out > 0.0)
-        & (cond_out > power_floor)
-    )
+    mask_p = mask_o & regular[..., None, None] & (cond_out > 0.0) & (cond_out > power_floor)
     partial = np.zeros_like(partial_gyy)
     np.divide(partial_gyy, cond_out, out=partial, where=mask_p)
 
     return {
-        "ordinary_inputs": np.where(mask_oi, ordinary_inputs, 0.0),
-        "ordinary": np.where(mask_o, ordinary, 0.0),
+        "ordinary_inputs": np.where(mask_oi, np.abs(r) ** 2, 0.0),
+        "ordinary": np.where(mask_o, np.abs(s) ** 2, 0.0),
         "partial": partial,
         "partial_gyy": np.where(mask_p, partial_gyy, 0.0),
         "multiple": np.where(mask_m, multiple, 0.0),
@@ -561,8 +557,15 @@ def _coherences_from_spectra(
 _COHERENCE_KEYS = ("ordinary_inputs", "ordinary", "partial", "partial_gyy", "multiple")
 #: Frequency axis of each array of :func:`_coherences_from_spectra`.
 _FREQ_AXIS = {
-    "ordinary_inputs": -3, "ordinary": -3, "partial": -3, "partial_gyy": -3, "multiple": -2,
-    "mask": -1, "mask_ordinary_inputs": -3, "mask_ordinary": -3, "mask_partial": -3,
+    "ordinary_inputs": -3,
+    "ordinary": -3,
+    "partial": -3,
+    "partial_gyy": -3,
+    "multiple": -2,
+    "mask": -1,
+    "mask_ordinary_inputs": -3,
+    "mask_ordinary": -3,
+    "mask_partial": -3,
     "mask_multiple": -2,
 }
 
@@ -744,7 +747,9 @@ def _frequency_selection(
     sel = (freqs >= lo) & (freqs <= hi)
     if not np.any(sel):
         raise InputError(
-            "f_range", f_range, "a band that contains at least one frequency bin",
+            "f_range",
+            f_range,
+            "a band that contains at least one frequency bin",
             f"bins are {freqs[1]:g} Hz apart up to {freqs[-1]:g} Hz",
         )
     return sel
@@ -822,74 +827,69 @@ def coherence_table(
     >>> sorted(table)[:4], len(table["coherence"])
     (['coherence', 'frequency_Hz', 'input', 'kind'], 387)
     """
-    bad = [k for k in kinds if k not in TABLE_KINDS]
-    if bad or isinstance(kinds, str):
-        raise InputError("kinds", kinds, f"a sequence of kinds from {TABLE_KINDS}")
-    columns = (
-        "run", "kind", "input", "output", "frequency_Hz", "coherence", "n_averages",
-        "significance", "valid",
-    )
+    if isinstance(kinds, str) or not kinds or any(k not in TABLE_KINDS for k in kinds):
+        raise InputError("kinds", kinds, f"a non-empty sequence of kinds from {TABLE_KINDS}")
+    columns = ("run", "kind", "input", "output", "frequency_Hz", "coherence")
+    columns += ("n_averages", "significance", "valid")
     clash = sorted(set(labels) & set(columns))
     if clash:
         raise InputError("labels", clash, f"label names other than {columns}")
     sel = _frequency_selection(result.frequencies, f_range, result.fs)
     freqs = result.frequencies[sel]
-    n_f = freqs.size
-    batch = result.batch_shape
-    n_run = math.prod(batch)
+    n_run = math.prod(result.batch_shape)
 
-    blocks: list[tuple[str, str, str, np.ndarray, np.ndarray, float]] = []
-
-    def add(kind: str, a: str, b: str, value: np.ndarray, valid: np.ndarray, sig: float) -> None:
-        blocks.append(
-            (kind, a, b, value[..., sel].reshape(n_run, n_f), valid[..., sel].reshape(n_run, n_f),
-             sig)
-        )
-
+    # blocks of rows: (kind, input, output, values (..., f), valid (..., f), significance)
     names_in, names_out = result.input_names, result.output_names
+    in_out = list(itertools.product(enumerate(names_in), enumerate(names_out)))
+    blocks: list[tuple[str, str, str, np.ndarray, np.ndarray, float]] = []
     if "ordinary" in kinds:
-        for i in range(len(names_in)):
-            for j in range(i + 1, len(names_in)):
-                add("ordinary", names_in[i], names_in[j], result.ordinary_inputs[..., i, j],
-                    result.mask_ordinary_inputs[..., i, j], result.significance)
-        for i, a in enumerate(names_in):
-            for k, b in enumerate(names_out):
-                add("ordinary", a, b, result.ordinary[..., i, k], result.mask_ordinary[..., i, k],
-                    result.significance)
+        blocks += [
+            ("ordinary", names_in[i], names_in[j], result.ordinary_inputs[..., i, j],
+             result.mask_ordinary_inputs[..., i, j], result.significance)
+            for i, j in itertools.combinations(range(len(names_in)), 2)
+        ]  # fmt: skip
+        blocks += [
+            ("ordinary", a, b, result.ordinary[..., i, k], result.mask_ordinary[..., i, k],
+             result.significance)
+            for (i, a), (k, b) in in_out
+        ]  # fmt: skip
     for kind in ("partial", "partial_gyy"):
         if kind in kinds:
             values = getattr(result, kind)
-            for i, a in enumerate(names_in):
-                for k, b in enumerate(names_out):
-                    add(kind, a, b, values[..., i, k], result.mask_partial[..., i, k],
-                        result.significance_partial)
+            blocks += [
+                (kind, a, b, values[..., i, k], result.mask_partial[..., i, k],
+                 result.significance_partial)
+                for (i, a), (k, b) in in_out
+            ]  # fmt: skip
     if "multiple" in kinds:
-        for k, b in enumerate(names_out):
-            add("multiple", "", b, result.multiple[..., k], result.mask_multiple[..., k],
-                result.significance_multiple)
+        blocks += [
+            ("multiple", "", b, result.multiple[..., k], result.mask_multiple[..., k],
+             result.significance_multiple)
+            for k, b in enumerate(names_out)
+        ]  # fmt: skip
 
-    n_blocks = len(blocks)
-    n_rows = n_run * n_blocks * n_f
     # row order: run, block, frequency
+    n_rows = n_run * len(blocks) * freqs.size
+
+    def per_block(column: int, dtype: type) -> np.ndarray:
+        values = np.asarray([blk[column] for blk in blocks], dtype=dtype)
+        return np.tile(np.repeat(values, freqs.size), n_run)
+
+    def per_row(column: int) -> np.ndarray:
+        stacked = np.stack([blk[column][..., sel] for blk in blocks], axis=-2)
+        return stacked.reshape(n_rows)
+
     table: dict[str, np.ndarray] = {}
-    if batch:
-        table["run"] = np.repeat(np.arange(n_run), n_blocks * n_f)
-
-    def per_block(values: list[object], dtype: object = None) -> np.ndarray:
-        return np.tile(np.repeat(np.asarray(values, dtype=dtype), n_f), n_run)
-
-    table["kind"] = per_block([b[0] for b in blocks], dtype=str)
-    table["input"] = per_block([b[1] for b in blocks], dtype=str)
-    table["output"] = per_block([b[2] for b in blocks], dtype=str)
-    table["frequency_Hz"] = np.tile(freqs, n_run * n_blocks)
-    if n_blocks:
-        table["coherence"] = np.stack([b[3] for b in blocks], axis=1).reshape(n_rows)
-        table["valid"] = np.stack([b[4] for b in blocks], axis=1).reshape(n_rows)
-    else:
-        table["coherence"] = np.zeros(0)
-        table["valid"] = np.zeros(0, dtype=bool)
+    if result.batch_shape:
+        table["run"] = np.repeat(np.arange(n_run), len(blocks) * freqs.size)
+    table["kind"] = per_block(0, str)
+    table["input"] = per_block(1, str)
+    table["output"] = per_block(2, str)
+    table["frequency_Hz"] = np.tile(freqs, n_run * len(blocks))
+    table["coherence"] = per_row(3)
     table["n_averages"] = np.full(n_rows, result.n_averages)
-    table["significance"] = per_block([b[5] for b in blocks], dtype=float)
+    table["significance"] = per_block(5, float)
+    table["valid"] = per_row(4)
     for key, value in labels.items():
         table[key] = np.full(n_rows, value)
     order = [c for c in columns if c in table] + list(labels)
