@@ -119,24 +119,117 @@ def _print_checks(study, check) -> None:
     )
 
 
+def _warn(study) -> None:
+    for w in study.warnings:
+        err_console.print(f"[yellow]ridetherm: warning:[/yellow] {w}")
+
+
+#: Paper figure numbers of the partial-coherence plots, by (element, powertrain).
+PAPER_FIGS = {("tyre", "ice"): 6, ("tyre", "em"): 7, ("suspension", "ice"): 8,
+              ("suspension", "em"): 9, ("mount", "ice"): 10, ("mount", "em"): 11}  # fmt: skip
+
+
+def _coherence_outputs(study, outdir: Path, plots: bool, paper_numbers: bool) -> list:
+    """Compute the coherence of every run, write coherence.csv (and figures), print a summary."""
+    from .output import write_csv
+    from .spectral import coherence_table
+    from .study import coherence
+
+    results = coherence(study)
+    cols: dict[str, list] = {}
+    for res, lab in zip(results, study.labels, strict=True):
+        a = study.scenarios[study.labels.index(lab)].analysis
+        tab = coherence_table(res, f_range=(a.f_min, a.f_max), powertrain=lab)
+        for k, v in tab.items():
+            cols.setdefault(k, []).append(v)
+    cols = {k: np.concatenate(v) for k, v in cols.items()}
+    order = ("powertrain", "kind", "input", "output", "frequency_Hz", "coherence",
+             "n_averages", "significance", "valid")  # fmt: skip
+    n = len(cols["coherence"])
+    rows = ({k: (cols[k][i].item() if hasattr(cols[k][i], "item") else cols[k][i])
+             for k in order} for i in range(n))  # fmt: skip
+    write_csv(outdir / "coherence.csv", rows, order)
+
+    t = Table(title="Coherence (mean over valid bins in the analysis band)", title_justify="left")
+    for c in ("run", "n_d", "signif. (α=5 %)", "γ² inputs", "valid bins", "paper Fig. 5"):
+        t.add_column(c, justify="right" if c != "run" else "left")
+    paper_fig5 = {"ice": "≈0.06", "em": "≈0.13"}
+    for res, lab in zip(results, study.labels, strict=True):
+        m = res.mask_ordinary_inputs[:, 0, 1]
+        val = f"{res.ordinary_inputs[m, 0, 1].mean():.3f}" if m.any() else "no common power"
+        t.add_row(lab, str(res.n_averages), f"{res.significance:.3f}", val, str(int(m.sum())),
+                  paper_fig5.get(lab, "") if paper_numbers else "")  # fmt: skip
+    out_console.print(t)
+    t2 = Table(title="Partial coherence γ²·(other input) per output, mean over valid bins",
+               title_justify="left")  # fmt: skip
+    t2.add_column("run")
+    t2.add_column("output")
+    for name in results[0].input_names:
+        t2.add_column(f"{name}", justify="right")
+    t2.add_column("multiple", justify="right")
+    for res, lab in zip(results, study.labels, strict=True):
+        for j, out_name in enumerate(res.output_names):
+            cells = []
+            for i in range(len(res.input_names)):
+                mk = res.mask_partial[:, i, j]
+                cells.append(f"{res.partial[mk, i, j].mean():.3f}" if mk.any() else "—")
+            mm = res.mask_multiple[:, j]
+            cells.append(f"{res.multiple[mm, j].mean():.3f}" if mm.any() else "—")
+            t2.add_row(lab, out_name, *cells)
+    out_console.print(t2)
+    out_console.print(
+        "[dim]Coherence estimates are biased upward by ≈1/n_d; values below the significance "
+        "level are indistinguishable from independent signals (SPEC §6).[/dim]"
+    )
+    if plots:
+        from .plots import plot_multiple_coherence, plot_ordinary_coherence, plot_partial_coherence
+
+        fig = None
+        for res, lab in zip(results, study.labels, strict=True):
+            fig = plot_ordinary_coherence(res, ax=None if fig is None else fig.axes[0],
+                                          label=lab.upper())  # fmt: skip
+        fig.savefig(outdir / ("fig5_input_coherence.png" if paper_numbers else
+                              "input_coherence.png"), dpi=100)  # fmt: skip
+        for res, lab in zip(results, study.labels, strict=True):
+            for el in res.output_names:
+                num = PAPER_FIGS.get((el, lab)) if paper_numbers else None
+                name = f"fig{num}_partial_{el}_{lab}.png" if num else f"partial_{el}_{lab}.png"
+                f = plot_partial_coherence(res, el)
+                f.axes[0].set_title(
+                    (f"Fig. {num} — " if num else "") + f"partial coherence, {el}, {lab.upper()} "
+                    f"(n_d = {res.n_averages})"
+                )
+                f.savefig(outdir / name, dpi=100)
+            plot_multiple_coherence(res).savefig(outdir / f"multiple_{lab}.png", dpi=100)
+    return results
+
+
+UnsafeOpt = Annotated[
+    bool,
+    typer.Option("--unsafe", help="Run even if the stability pre-check refuses the step."),
+]
+
+
 @app.command()
 def paper(
     out: OutOpt = None,
     overwrite: OverwriteOpt = False,
     plots: Annotated[bool, typer.Option(help="Write the PNG figures.")] = True,
+    unsafe: UnsafeOpt = False,
 ) -> None:
-    """Reproduce the paper's study: Table 3 for the ICE and the EM vehicle.
+    """Reproduce the paper's study: Table 3 and Figs. 3, 5–11 for the ICE and the EM vehicle.
 
     Runs both paper vehicles (Tables 1–2) with the paper's solver (RK4, dt = 1 ms, 20 000
     steps) and the built-in defaults for what the paper leaves out, prints Table 3 beside the
     published values with ratios, checks the paper's claims, and writes into the output
-    folder: table3.csv, inputs.csv, the two scenario files, and the figures.
+    folder: table3.csv, coherence.csv, inputs.csv, the two scenario files, and the figures.
     """
     from .output import prepare_out, write_csv
     from .study import paper_claims, paper_study, paper_table3, step_check
 
-    outdir = prepare_out(out, "paper", overwrite=overwrite, guard=("table3.csv",))
-    study = paper_study()
+    outdir = prepare_out(out, "paper", overwrite=overwrite, guard=("table3.csv", "coherence.csv"))
+    study = paper_study(unsafe=unsafe)
+    _warn(study)
     study.result.raise_on_failure()
     rows = paper_table3(study)
     write_csv(outdir / "table3.csv", rows, ("powertrain", "element", "rms_W", "mean_W",
@@ -165,6 +258,7 @@ def paper(
     for claim, ok in paper_claims(study):
         out_console.print(f"  {'[green]holds[/green]' if ok else '[red]FAILS[/red]'}  {claim}")
     _print_checks(study, step_check(study))
+    _coherence_outputs(study, outdir, plots, paper_numbers=True)
     _print_assumptions(study.scenarios)
     out_console.print(
         "[yellow]Note:[/yellow] the paper's MW tyre power comes from critical-level tyre damping "
@@ -194,6 +288,7 @@ def run(
         bool, typer.Option("--histories", help="Also write the time histories (histories.csv).")
     ] = False,
     plots: Annotated[bool, typer.Option(help="Write power_<powertrain>.png.")] = True,
+    unsafe: UnsafeOpt = False,
 ) -> None:
     """Run one scenario file: print its table and write summary.csv (and histories on request).
 
@@ -207,7 +302,10 @@ def run(
 
     s = load_scenario(scenario)
     outdir = prepare_out(out, "run", overwrite=overwrite, guard=("summary.csv",))
-    study = run_scenarios([s], progress=_progress_for(s.solver.steps * s.solver.substeps))
+    study = run_scenarios(
+        [s], progress=_progress_for(s.solver.steps * s.solver.substeps), unsafe=unsafe
+    )
+    _warn(study)
     r = study.result
     r.raise_on_failure()
     rows = summary_rows(r, study.labels)
@@ -227,6 +325,35 @@ def run(
         from .plots import plot_power_all
 
         plot_power_all(r, 0, title=s.name).savefig(outdir / f"power_{s.label}.png", dpi=110)
+    out_console.print(f"Results written to [bold]{outdir}[/bold]")
+
+
+@app.command("coherence")
+def coherence_cmd(
+    scenario: Annotated[Path, typer.Argument(help="Scenario TOML file (see scenarios/).")],
+    out: OutOpt = None,
+    overwrite: OverwriteOpt = False,
+    plots: Annotated[bool, typer.Option(help="Write the coherence figures.")] = True,
+    unsafe: UnsafeOpt = False,
+) -> None:
+    """Frequency-domain analysis of one scenario: ordinary, partial, multiple coherence.
+
+    Inputs are the powertrain force and the road (in the scenario's analysis.input_order),
+    outputs the dissipated power of each element. Writes coherence.csv (one row per
+    frequency and curve) and the figures; Welch settings come from [analysis].
+    """
+    from .output import prepare_out
+    from .scenario import analysis_settings, load_scenario
+    from .study import run_scenarios
+
+    s = load_scenario(scenario)
+    analysis_settings(s)  # refuse bad Welch settings before the run
+    outdir = prepare_out(out, "coherence", overwrite=overwrite, guard=("coherence.csv",))
+    study = run_scenarios([s], unsafe=unsafe)
+    _warn(study)
+    study.result.raise_on_failure()
+    _write_inputs(outdir, study.scenarios)
+    _coherence_outputs(study, outdir, plots, paper_numbers=False)
     out_console.print(f"Results written to [bold]{outdir}[/bold]")
 
 

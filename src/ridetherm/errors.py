@@ -37,7 +37,8 @@ class InputError(RidethermError, ValueError):
         msg = f"{field} = {value!r} is not allowed: must be {allowed}"
         if fix:
             msg += f"; {fix}"
-        super().__init__(msg)
+        # one line, always: a key or message with control characters is shown escaped
+        super().__init__("".join(c if c.isprintable() else repr(c)[1:-1] for c in msg))
 
 
 class SimulationError(RidethermError, RuntimeError):

@@ -19,6 +19,12 @@ the kernel below is tested equal to them):
 * :func:`rk4_kernel` — compiled with numba, parallel over runs, ``cache=True``;
 * :func:`rk4_numpy` — plain NumPy, vectorised over runs, the tests' reference;
 * :func:`solve_adaptive` — ``scipy.integrate.solve_ivp`` (DOP853), the cross-check.
+
+For large batches of chains of up to three masses (cubic springs, linear plus quadratic-sign
+dampers — the paper's model and the quarter car) :func:`rk4_lanes` runs the same RK4 with the
+runs laid side by side: each group of :data:`LANES` runs keeps its state, parameters and
+excitation samples in one flat local buffer at fixed offsets, so the compiler vectorises the
+arithmetic across runs. :func:`pack_lanes` packs a batch for it (or says it does not fit).
 """
 
 from __future__ import annotations
@@ -33,11 +39,14 @@ from scipy.integrate import solve_ivp
 from .chain import damper_force, element_energy, spring_force
 
 __all__ = [
+    "LANES",
     "STATUS_BOUND",
     "STATUS_NONFINITE",
     "STATUS_OK",
     "KernelState",
+    "pack_lanes",
     "rk4_kernel",
+    "rk4_lanes",
     "rk4_numpy",
     "solve_adaptive",
 ]
@@ -195,20 +204,47 @@ def _rk4_chunk(
                 for r in range(ns):
                     yt[r] = y[r] + hh * k1[r]
                 _deriv(
-                    yt, exc_q0[e, j + 1], exc_q0d[e, j + 1], exc_fin[e, j + 1], m, k, c, fo,
-                    k2, a2, F,
+                    yt,
+                    exc_q0[e, j + 1],
+                    exc_q0d[e, j + 1],
+                    exc_fin[e, j + 1],
+                    m,
+                    k,
+                    c,
+                    fo,
+                    k2,
+                    a2,
+                    F,
                 )
                 for r in range(ns):
                     yt[r] = y[r] + hh * k2[r]
                 _deriv(
-                    yt, exc_q0[e, j + 1], exc_q0d[e, j + 1], exc_fin[e, j + 1], m, k, c, fo,
-                    k3, a3, F,
+                    yt,
+                    exc_q0[e, j + 1],
+                    exc_q0d[e, j + 1],
+                    exc_fin[e, j + 1],
+                    m,
+                    k,
+                    c,
+                    fo,
+                    k3,
+                    a3,
+                    F,
                 )
                 for r in range(ns):
                     yt[r] = y[r] + h * k3[r]
                 _deriv(
-                    yt, exc_q0[e, j + 2], exc_q0d[e, j + 2], exc_fin[e, j + 2], m, k, c, fo,
-                    k4, a4, F,
+                    yt,
+                    exc_q0[e, j + 2],
+                    exc_q0d[e, j + 2],
+                    exc_fin[e, j + 2],
+                    m,
+                    k,
+                    c,
+                    fo,
+                    k4,
+                    a4,
+                    F,
                 )
                 for r in range(ns):
                     y[r] += h6 * (k1[r] + 2.0 * k2[r] + 2.0 * k3[r] + k4[r])
@@ -300,6 +336,362 @@ def rk4_kernel(
         int(n_out), int(substeps), int(step0), float(bounds[0]), float(bounds[1]),
         state.y, state.acc, state.sum_p, state.sum_p2, state.status, state.fail_step,
         state.fail_element, store[0], store[1], store[2],
+    )  # fmt: skip
+
+
+# --- run-vectorised kernel (chains of up to 3 masses) ----------------------------------------
+
+#: Runs integrated side by side in one local buffer (one SIMD-friendly group).
+LANES = 64
+_C = LANES
+#: Packed per-run parameters: 1/m (3), spring k_{i,1..3} (9), damper c_{i,1..2} (6),
+#: forced-mass weights (3), element-check weights (3).
+_NPAR = 24
+# offsets (in units of LANES) into the flat local buffer
+_Y = 0  # q1 q2 q3 v1 v2 v3
+_A = 6  # W E1 E2 E3
+_T = 10  # trial state
+_S = 16  # Σ weighted k of the state
+_SA = 22  # Σ weighted k of the integrals
+_P = 26  # parameters (_NPAR)
+_X = _P + _NPAR  # excitation at j, j+1, j+2: (q0, q̇0, F_in) × 3
+_SP = _X + 9  # Σ P_i, Σ P_i²
+_BAD = _SP + 6
+_NV = _BAD + 1
+# contraction to FMA only: NaN and inf keep their meaning (divergence detection needs them)
+_FM = {"contract"}
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_f(q1, q2, q3, v1, v2, v3, q0, q0d, fin, im1, im2, im3, k11, k12, k13, k21, k22, k23,
+            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3):  # fmt: skip # pragma: no cover
+    """Derivative of the extended state of one run (eqs. 1–3 and 9), as :func:`_deriv`."""
+    D1 = q1 - q0
+    V1 = v1 - q0d
+    D2 = q2 - q1
+    V2 = v2 - v1
+    D3 = q3 - q2
+    V3 = v3 - v2
+    # damper (c2 |Ḋ| + c1) Ḋ: the quadratic-sign law branch-free as Ḋ |Ḋ|
+    fd1 = (c12 * abs(V1) + c11) * V1
+    fd2 = (c22 * abs(V2) + c21) * V2
+    fd3 = (c32 * abs(V3) + c31) * V3
+    # spring, Horner: ((k3 D + k2) D + k1) D
+    F1 = ((k13 * D1 + k12) * D1 + k11) * D1 + fd1
+    F2 = ((k23 * D2 + k22) * D2 + k21) * D2 + fd2
+    F3 = ((k33 * D3 + k32) * D3 + k31) * D3 + fd3
+    a1 = (F2 - F1 + fw1 * fin) * im1
+    a2 = (F3 - F2 + fw2 * fin) * im2
+    a3 = (-F3 + fw3 * fin) * im3
+    dW = -F1 * q0d + fin * (fw1 * v1 + fw2 * v2 + fw3 * v3)
+    return v1, v2, v3, a1, a2, a3, dW, fd1 * V1, fd2 * V2, fd3 * V3
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_step(w, nl, h):  # pragma: no cover - compiled
+    """One RK4 step (four stages, same arithmetic as :func:`_rk4_chunk`) for lanes 0 … nl-1.
+
+    Everything of a lane is read once and kept in registers through the four stages; the
+    loop over lanes is the one the compiler vectorises.
+    """
+    C = _C
+    P = _P * C
+    X = _X * C
+    hh = 0.5 * h
+    h6 = h / 6.0
+    for r in range(nl):
+        im1 = w[P + 0 * C + r]
+        im2 = w[P + 1 * C + r]
+        im3 = w[P + 2 * C + r]
+        k11 = w[P + 3 * C + r]
+        k12 = w[P + 4 * C + r]
+        k13 = w[P + 5 * C + r]
+        k21 = w[P + 6 * C + r]
+        k22 = w[P + 7 * C + r]
+        k23 = w[P + 8 * C + r]
+        k31 = w[P + 9 * C + r]
+        k32 = w[P + 10 * C + r]
+        k33 = w[P + 11 * C + r]
+        c11 = w[P + 12 * C + r]
+        c12 = w[P + 13 * C + r]
+        c21 = w[P + 14 * C + r]
+        c22 = w[P + 15 * C + r]
+        c31 = w[P + 16 * C + r]
+        c32 = w[P + 17 * C + r]
+        fw1 = w[P + 18 * C + r]
+        fw2 = w[P + 19 * C + r]
+        fw3 = w[P + 20 * C + r]
+        y0 = w[0 * C + r]
+        y1 = w[1 * C + r]
+        y2 = w[2 * C + r]
+        y3 = w[3 * C + r]
+        y4 = w[4 * C + r]
+        y5 = w[5 * C + r]
+        xq0 = w[X + 0 * C + r]
+        xv0 = w[X + 1 * C + r]
+        xf0 = w[X + 2 * C + r]
+        xq1 = w[X + 3 * C + r]
+        xv1 = w[X + 4 * C + r]
+        xf1 = w[X + 5 * C + r]
+        xq2 = w[X + 6 * C + r]
+        xv2 = w[X + 7 * C + r]
+        xf2 = w[X + 8 * C + r]
+        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = _lane_f(
+            y0, y1, y2, y3, y4, y5, xq0, xv0, xf0, im1, im2, im3, k11, k12, k13, k21, k22, k23,
+            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
+        b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = _lane_f(
+            y0 + hh * a0, y1 + hh * a1, y2 + hh * a2, y3 + hh * a3, y4 + hh * a4, y5 + hh * a5,
+            xq1, xv1, xf1, im1, im2, im3, k11, k12, k13, k21, k22, k23,
+            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
+        c0, c1, c2, c3, c4, c5, c6, c7, c8, c9 = _lane_f(
+            y0 + hh * b0, y1 + hh * b1, y2 + hh * b2, y3 + hh * b3, y4 + hh * b4, y5 + hh * b5,
+            xq1, xv1, xf1, im1, im2, im3, k11, k12, k13, k21, k22, k23,
+            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9 = _lane_f(
+            y0 + h * c0, y1 + h * c1, y2 + h * c2, y3 + h * c3, y4 + h * c4, y5 + h * c5,
+            xq2, xv2, xf2, im1, im2, im3, k11, k12, k13, k21, k22, k23,
+            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
+        w[0 * C + r] = y0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        w[1 * C + r] = y1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        w[2 * C + r] = y2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        w[3 * C + r] = y3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        w[4 * C + r] = y4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        w[5 * C + r] = y5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        w[(_A + 0) * C + r] += h6 * (a6 + 2.0 * b6 + 2.0 * c6 + d6)
+        w[(_A + 1) * C + r] += h6 * (a7 + 2.0 * b7 + 2.0 * c7 + d7)
+        w[(_A + 2) * C + r] += h6 * (a8 + 2.0 * b8 + 2.0 * c8 + d8)
+        w[(_A + 3) * C + r] += h6 * (a9 + 2.0 * b9 + 2.0 * c9 + d9)
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_output(w, nl, bound_d, bound_v):  # pragma: no cover - compiled
+    """Power at the output sample (eq. 9), its sums, and the divergence flag of each lane."""
+    C = _C
+    P = _P * C
+    nbad = 0.0
+    for r in range(nl):
+        q1 = w[(_Y + 0) * C + r]
+        q2 = w[(_Y + 1) * C + r]
+        q3 = w[(_Y + 2) * C + r]
+        D1 = q1 - w[(_X + 6) * C + r]
+        V1 = w[(_Y + 3) * C + r] - w[(_X + 7) * C + r]
+        D2 = q2 - q1
+        V2 = w[(_Y + 4) * C + r] - w[(_Y + 3) * C + r]
+        D3 = q3 - q2
+        V3 = w[(_Y + 5) * C + r] - w[(_Y + 4) * C + r]
+        P1 = (w[P + 13 * C + r] * abs(V1) + w[P + 12 * C + r]) * V1 * V1
+        P2 = (w[P + 15 * C + r] * abs(V2) + w[P + 14 * C + r]) * V2 * V2
+        P3 = (w[P + 17 * C + r] * abs(V3) + w[P + 16 * C + r]) * V3 * V3
+        w[(_SP + 0) * C + r] += P1
+        w[(_SP + 1) * C + r] += P2
+        w[(_SP + 2) * C + r] += P3
+        w[(_SP + 3) * C + r] += P1 * P1
+        w[(_SP + 4) * C + r] += P2 * P2
+        w[(_SP + 5) * C + r] += P3 * P3
+        # NaN compares false, so a non-finite lane is flagged too (bounds are finite here)
+        c2 = w[P + 22 * C + r]
+        c3 = w[P + 23 * C + r]
+        ok = (
+            (abs(D1) <= bound_d)
+            & (abs(V1) <= bound_v)
+            & (abs(D2 * c2) <= bound_d)
+            & (abs(V2 * c2) <= bound_v)
+            & (abs(D3 * c3) <= bound_d)
+            & (abs(V3 * c3) <= bound_v)
+        )
+        bad = 0.0 if ok else 1.0
+        w[_BAD * C + r] = bad
+        nbad += bad
+    return nbad
+
+
+@nb.njit(cache=True)
+def _lane_classify(w, r, n_el, bound_d, bound_v):  # pragma: no cover - compiled
+    """First failing element of lane ``r`` and the kind of failure (as :func:`_rk4_chunk`)."""
+    C = _C
+    for i in range(n_el):
+        if i == 0:
+            D = w[(_Y + 0) * C + r] - w[(_X + 6) * C + r]
+            V = w[(_Y + 3) * C + r] - w[(_X + 7) * C + r]
+        else:
+            D = w[(_Y + i) * C + r] - w[(_Y + i - 1) * C + r]
+            V = w[(_Y + 3 + i) * C + r] - w[(_Y + 2 + i) * C + r]
+        if not (np.isfinite(D) and np.isfinite(V)):
+            return i, STATUS_NONFINITE
+        if abs(D) > bound_d or abs(V) > bound_v:
+            return i, STATUS_BOUND
+    return max(n_el - 1, 0), STATUS_NONFINITE
+
+
+@nb.njit(cache=True)
+def _lane_retire(w, r):  # pragma: no cover - compiled
+    """Park a failed lane: zero state and parameters, so it stays at rest and is not re-flagged."""
+    C = _C
+    for v in range(_P):
+        w[v * C + r] = 0.0
+    for p in range(_NPAR):
+        w[(_P + p) * C + r] = 0.0
+    for p in range(3):
+        w[(_P + p) * C + r] = 1.0  # 1/m
+
+
+@nb.njit(cache=True, parallel=True, fastmath=_FM)
+def _lanes_chunk(
+    params,
+    exc_q0,
+    exc_q0d,
+    exc_fin,
+    shared,
+    h,
+    n_out,
+    substeps,
+    step0,
+    bound_d,
+    bound_v,
+    n_el,
+    y_all,
+    acc_all,
+    sum_p,
+    sum_p2,
+    status,
+    fail_step,
+    fail_element,
+):  # pragma: no cover - compiled
+    B = params.shape[0]
+    n_groups = (B + _C - 1) // _C
+    C = _C
+    for g in nb.prange(n_groups):
+        b0 = g * C
+        nl = min(C, B - b0)
+        w = np.zeros(_NV * C)
+        for r in range(nl):
+            b = b0 + r
+            for v in range(6):
+                w[(_Y + v) * C + r] = y_all[b, v]
+            for v in range(4):
+                w[(_A + v) * C + r] = acc_all[b, v]
+            for p in range(_NPAR):
+                w[(_P + p) * C + r] = params[b, p]
+            for v in range(3):
+                w[(_SP + v) * C + r] = sum_p[b, v]
+                w[(_SP + 3 + v) * C + r] = sum_p2[b, v]
+            if status[b] != 0:
+                _lane_retire(w, r)
+        for s in range(n_out):
+            for sub in range(substeps):
+                j = 2 * (s * substeps + sub)
+                for jj in range(3):
+                    if shared:
+                        x0 = exc_q0[j + jj, 0]
+                        x1 = exc_q0d[j + jj, 0]
+                        x2 = exc_fin[j + jj, 0]
+                        for r in range(nl):
+                            w[(_X + 3 * jj) * C + r] = x0
+                            w[(_X + 3 * jj + 1) * C + r] = x1
+                            w[(_X + 3 * jj + 2) * C + r] = x2
+                    else:
+                        for r in range(nl):
+                            w[(_X + 3 * jj) * C + r] = exc_q0[j + jj, b0 + r]
+                            w[(_X + 3 * jj + 1) * C + r] = exc_q0d[j + jj, b0 + r]
+                            w[(_X + 3 * jj + 2) * C + r] = exc_fin[j + jj, b0 + r]
+                _lane_step(w, nl, h)
+            if _lane_output(w, nl, bound_d, bound_v) > 0.0:
+                for r in range(nl):
+                    b = b0 + r
+                    if w[_BAD * C + r] != 0.0 and status[b] == 0:
+                        el, kind = _lane_classify(w, r, n_el, bound_d, bound_v)
+                        status[b] = kind
+                        fail_step[b] = step0 + s + 1
+                        fail_element[b] = el
+                        _lane_retire(w, r)
+        for r in range(nl):
+            b = b0 + r
+            for v in range(6):
+                y_all[b, v] = w[(_Y + v) * C + r]
+            for v in range(4):
+                acc_all[b, v] = w[(_A + v) * C + r]
+            for v in range(3):
+                sum_p[b, v] = w[(_SP + v) * C + r]
+                sum_p2[b, v] = w[(_SP + 3 + v) * C + r]
+
+
+def pack_lanes(
+    masses: np.ndarray, spring: np.ndarray, damper: np.ndarray, forced: np.ndarray
+) -> np.ndarray | None:
+    """Per-run parameters for :func:`rk4_lanes`, or ``None`` if the chains do not fit it.
+
+    Fits: at most 3 masses, springs up to cubic, dampers linear plus quadratic-sign. Shorter
+    chains get massless-free dummy masses above them (1 kg, zero element law, never forced,
+    never checked), which stay exactly at rest.
+
+    Parameters
+    ----------
+    masses, spring, damper, forced : ndarray
+        As for :func:`rk4_kernel`: shapes (B, n), (B, n, n_spring), (B, n, n_damper), (B,).
+
+    Returns
+    -------
+    ndarray, shape (B, 24) or None
+    """
+    B, n = masses.shape
+    if n > 3 or np.any(spring[:, :, 3:]) or np.any(damper[:, :, 2:]):
+        return None
+    par = np.zeros((B, _NPAR))
+    par[:, 0:3] = 1.0
+    par[:, 0:n] = 1.0 / masses
+    ns, nd = min(spring.shape[2], 3), min(damper.shape[2], 2)
+    for i in range(n):
+        par[:, 3 + 3 * i : 3 + 3 * i + ns] = spring[:, i, :ns]
+        par[:, 12 + 2 * i : 12 + 2 * i + nd] = damper[:, i, :nd]
+    par[np.arange(B), 18 + np.asarray(forced)] = 1.0
+    par[:, 21 : 21 + n] = 1.0
+    return par
+
+
+def rk4_lanes(
+    params: np.ndarray,
+    exc: tuple[np.ndarray, np.ndarray, np.ndarray],
+    h: float,
+    n_out: int,
+    substeps: int,
+    step0: int,
+    bounds: tuple[float, float],
+    n_elements: int,
+    state: KernelState,
+) -> None:
+    """Advance a batch by ``n_out`` output steps with the run-vectorised RK4 (in place).
+
+    The same scheme and equations as :func:`rk4_kernel`, summaries only, for chains packed by
+    :func:`pack_lanes`; runs are processed :data:`LANES` at a time, groups in parallel.
+
+    Parameters
+    ----------
+    params : ndarray, shape (B, 24)
+        From :func:`pack_lanes`.
+    exc : tuple of ndarray, each shape (2 n_out substeps + 1, B) or (…, 1)
+        ``q0`` [m], ``q̇0`` [m/s], ``F_in`` [N] on the half-step grid of this chunk, one column
+        per run — or a single column shared by every run (a parameter sweep).
+    h : float
+        Internal step [s].
+    n_out, substeps, step0 : int
+        As for :func:`rk4_kernel`.
+    bounds : (float, float)
+        Largest ``|D|`` [m] and ``|Ḋ|`` [m/s]; ``inf`` means no bound (non-finite still stops).
+    n_elements : int
+        Elements of the real chain (1 … 3), for failure reports.
+    state : KernelState
+        Built with ``KernelState.zeros(B, 3)``; updated in place.
+    """
+    big = np.finfo(float).max
+    q0, q0d, fin = (np.ascontiguousarray(a, dtype=float) for a in exc)
+    shared = q0.shape[1] == 1 and params.shape[0] != 1
+    if not shared and q0.shape[1] != params.shape[0]:
+        raise ValueError(f"excitation has {q0.shape[1]} columns for {params.shape[0]} runs")
+    _lanes_chunk(
+        params, q0, q0d, fin, shared or q0.shape[1] == 1, float(h), int(n_out), int(substeps),
+        int(step0), min(float(bounds[0]), big), min(float(bounds[1]), big), int(n_elements),
+        state.y, state.acc, state.sum_p, state.sum_p2, state.status, state.fail_step,
+        state.fail_element,
     )  # fmt: skip
 
 

@@ -10,12 +10,15 @@ import numpy as np
 from .errors import InputError
 from .integrate import solve_adaptive
 from .presets import TABLE3
-from .scenario import Scenario, build, paper_scenario
+from .scenario import Scenario, analysis_settings, build, paper_scenario
 from .simulate import BatchResult, Case, Solver, simulate
+from .spectral import CoherenceResult, coherence_analysis
+from .stability import PrecheckReport, precheck
 
 __all__ = [
     "Study",
     "adaptive_check",
+    "coherence",
     "paper_study",
     "run_scenarios",
     "step_check",
@@ -33,12 +36,26 @@ class Study:
     solver : Solver
     result : BatchResult
         Run ``b`` belongs to ``scenarios[b]``.
+    prechecks : tuple of PrecheckReport
+        Stability pre-check of each run (warnings included).
     """
 
     scenarios: tuple[Scenario, ...]
     cases: tuple[Case, ...]
     solver: Solver
     result: BatchResult
+    prechecks: tuple[PrecheckReport, ...] = ()
+
+    @property
+    def warnings(self) -> list[str]:
+        """Pre-check warnings of all runs, each prefixed with its scenario name, no repeats."""
+        out: list[str] = []
+        for s, p in zip(self.scenarios, self.prechecks, strict=False):
+            for w in p.warnings:
+                line = f"{s.name}: {w}"
+                if line not in out:
+                    out.append(line)
+        return out
 
     @property
     def labels(self) -> list[str]:
@@ -51,9 +68,17 @@ def run_scenarios(
     *,
     store: bool = True,
     progress: Callable[[int, int], None] | None = None,
+    unsafe: bool = False,
 ) -> Study:
-    """Validate, build and simulate scenarios that share one solver grid."""
+    """Validate, pre-check, build and simulate scenarios that share one solver grid.
+
+    Parameters
+    ----------
+    unsafe : bool
+        Run even when the stability pre-check refuses the step (it then only warns).
+    """
     built = [build(s) for s in scenarios]
+    checks = tuple(precheck(c, sv, unsafe=unsafe) for c, sv in built)
     solver = built[0][1]
     for s, (_, sv) in zip(scenarios, built, strict=True):
         if sv != solver:
@@ -62,7 +87,36 @@ def run_scenarios(
             )
     cases = tuple(c for c, _ in built)
     result = simulate(cases, solver, store=store, progress=progress)
-    return Study(tuple(scenarios), cases, solver, result)
+    return Study(tuple(scenarios), cases, solver, result, checks)
+
+
+#: Names of the inputs in tables and figures (``analysis.input_order`` vocabulary).
+INPUT_SIGNALS = {"force": "f_in", "road": "q0"}
+
+
+def coherence(study: Study) -> list[CoherenceResult]:
+    """Ordinary, partial and multiple coherence of each run (SPEC §6, paper Figs. 5–11).
+
+    Inputs: the powertrain force ``F_in`` and the road ``q0`` in the scenario's
+    ``analysis.input_order`` (conditioning order, x1 first); outputs: the dissipated power of
+    each element. Welch settings and the frequency band come from ``scenario.analysis``.
+    """
+    r = study.result
+    if r.power is None:
+        raise InputError("store", False, "True", "simulate with histories to analyse spectra")
+    out = []
+    for b, s in enumerate(study.scenarios):
+        a = analysis_settings(s)
+        inputs = np.stack([getattr(r, INPUT_SIGNALS[k])[b] for k in a["input_order"]])
+        out.append(
+            coherence_analysis(
+                inputs, r.power[b].T, 1.0 / study.solver.dt,
+                input_names=tuple(a["input_order"]), output_names=r.element_names,
+                window=a["window"], nperseg=a["nperseg"], noverlap=a["noverlap"],
+                f_range=a["f_range"],
+            )
+        )  # fmt: skip
+    return out
 
 
 def paper_study(**kw) -> Study:

@@ -3,5 +3,8 @@
 They never call ``show()`` or write files; the CLI and the report save what they return.
 """
 
+from .coherence import plot_multiple_coherence as plot_multiple_coherence
+from .coherence import plot_ordinary_coherence as plot_ordinary_coherence
+from .coherence import plot_partial_coherence as plot_partial_coherence
 from .time import plot_power as plot_power
 from .time import plot_power_all as plot_power_all
