@@ -33,7 +33,7 @@ def best_of(f, repeat: int) -> float:
 
 
 def numpy_reference(case, sv):
-    masses, spring, damper, forced, uniq, index = _pack([case])
+    masses, spring, damper, forced, _, index = _pack([case])
     m = 2 * sv.steps * sv.substeps + 1
     exc = np.empty((3, 1, m))
     exc[0, 0], exc[1, 0] = case.road.sample(0.0, 0.5 * sv.h, m)

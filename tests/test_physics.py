@@ -190,3 +190,14 @@ def test_substeps_keep_the_output_grid_and_converge():
     e = [simulate(case, replace(base, substeps=k), store=False).energy for k in (2, 4)]
     err = [np.abs(x - fine).max() / np.abs(fine).max() for x in e]
     assert err[1] < err[0] / 8  # ≥ 3rd order before round-off; RK4 gives ≈16
+
+
+def test_adaptive_cross_check_agrees_with_fixed_step():
+    from ridetherm.study import adaptive_check
+
+    road = HarmonicSeries([1.0, 7.0, 23.0], [0.01, 0.003, 0.001], [0.3, 1.0, 2.0])
+    case = Case(paper_chain(MASSES["ice"]), road, ice_force(rpm=1500))
+    fixed, adaptive = adaptive_check(case, Solver(dt=1e-3, substeps=4), duration=0.5)
+    assert adaptive["success"], adaptive["message"]
+    np.testing.assert_allclose(fixed.energy[0], adaptive["energy"], rtol=1e-6)
+    assert fixed.work_in[0] == pytest.approx(adaptive["work_in"], rel=1e-6)

@@ -66,7 +66,8 @@ BAD_FILES = [
     ("[road]\nf_min = 0.0\n", "road.f_min"),
     ("[road]\nf_min = 100.0\nf_max = 50.0\n", "road.f_max"),
     (
-        '[road]\nkind = "table"\nfrequencies = [1.0, 2.0]\namplitudes = [0.001]\nphases = [0.0, 0.0]\n',
+        '[road]\nkind = "table"\nfrequencies = [1.0, 2.0]\n'
+        "amplitudes = [0.001]\nphases = [0.0, 0.0]\n",
         "harmonics",
     ),
     (
@@ -268,7 +269,7 @@ def test_crash_during_paper_overwrite_keeps_old_table(tmp_path, monkeypatch, cap
         return real_replace(src, dst)
 
     monkeypatch.setattr(os, "replace", replace_fails_for_table)
-    code, _, err = run_cli(["paper", "--out", out, "--overwrite", "--no-plots"], monkeypatch,
+    code, _, _err = run_cli(["paper", "--out", out, "--overwrite", "--no-plots"], monkeypatch,
                            capsys)  # fmt: skip
     assert code != 0
     assert (out / "table3.csv").read_text() == "old"

@@ -104,18 +104,19 @@ def _write_inputs(out: Path, scenarios) -> None:
 
 def _print_checks(study, check) -> None:
     r = study.result
-    t = Table(title="Numerical checks", title_justify="left")
-    t.add_column("run")
-    t.add_column("energy residual", justify="right")
-    for el in r.element_names:
-        t.add_column(f"ΔRMS {el}, dt/2", justify="right")
-    ch = check.rms_change()
+    t = Table(title="Numerical checks (SPEC §4–5)", title_justify="left")
+    for c in ("run", "element", "ΔRMS, step halved", "Δenergy, step halved", "energy residual"):
+        t.add_column(c, justify="left" if c in ("run", "element") else "right")
+    d_rms, d_e = check.rms_change(), check.energy_change()
     for b, lab in enumerate(study.labels):
-        t.add_row(lab, f"{r.relative_residual[b]:.2e}", *[f"{100 * c:+.2f} %" for c in ch[b]])
+        for i, el in enumerate(r.element_names):
+            t.add_row(lab, el, f"{100 * d_rms[b, i]:+.2f} %", f"{100 * d_e[b, i]:+.2f} %",
+                      f"{r.relative_residual[b]:.2e}" if i == 0 else "")  # fmt: skip
     out_console.print(t)
     out_console.print(
-        "[dim]Residual: |∫(−F1 q̇0 + F_in q̇3)dt − Σ∫P dt − Δ(kinetic + spring)| / Σ∫P dt. "
-        "Step halved: same scenario with solver.substeps × 2 (SPEC §4).[/dim]"
+        "[dim]Step halved: the same runs with solver.substeps × 2 (same output samples). "
+        "Energy residual: |∫(−F1 q̇0 + F_in q̇3)dt − Σ∫P dt − Δ(kinetic + spring)| / Σ∫P dt. "
+        "A large Δ means the step is not converged for that element: use substeps.[/dim]"
     )
 
 
@@ -289,6 +290,15 @@ def run(
     ] = False,
     plots: Annotated[bool, typer.Option(help="Write power_<powertrain>.png.")] = True,
     unsafe: UnsafeOpt = False,
+    adaptive: Annotated[
+        float,
+        typer.Option(
+            help="Cross-check the first SECONDS against scipy's adaptive DOP853 solver "
+            "(slow: about 10 s per simulated second). 0 = off.",
+            metavar="SECONDS",
+            min=0.0,
+        ),
+    ] = 0.0,
 ) -> None:
     """Run one scenario file: print its table and write summary.csv (and histories on request).
 
@@ -319,6 +329,20 @@ def run(
     out_console.print(t)
     _print_checks(study, step_check(study))
     _print_assumptions(study.scenarios)
+    if adaptive > 0:
+        from .study import adaptive_check
+
+        fixed, ad = adaptive_check(study.cases[0], study.solver, duration=adaptive)
+        t = Table(title=f"Adaptive cross-check (DOP853, rtol 1e-9), first {adaptive:g} s",
+                  title_justify="left")  # fmt: skip
+        for c in ("element", "energy RK4 [J]", "energy DOP853 [J]", "difference"):
+            t.add_column(c, justify="right" if c != "element" else "left")
+        for i, el in enumerate(r.element_names):
+            e0, e1 = fixed.energy[0, i], ad["energy"][i]
+            t.add_row(el, _fmt(e0), _fmt(e1), f"{100 * (e0 / e1 - 1):+.3g} %" if e1 else "—")
+        out_console.print(t)
+        if not ad["success"]:
+            err_console.print(f"[yellow]ridetherm: warning:[/yellow] DOP853: {ad['message']}")
     if histories:
         write_atomic(outdir / "histories.csv", _histories_csv(r))
     if plots:
