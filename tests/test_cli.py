@@ -68,7 +68,15 @@ def test_paper_reproduces_table3_within_factor_3_and_claims(paper_out):
 
 
 def test_paper_writes_inputs_and_figures(paper_out):
-    for f in ("inputs.csv", "paper-ice.toml", "paper-em.toml", "fig3_em_mount_power.png"):
+    for f in (
+        "inputs.csv",
+        "paper-ice.toml",
+        "paper-em.toml",
+        "fig3_em_mount_power.png",
+        "fig5_input_coherence.png",
+        "coherence.csv",
+        "report.html",
+    ):
         assert (paper_out / f).stat().st_size > 0, f
     inputs = read_csv(paper_out / "inputs.csv")
     src = {(r["scenario"], r["field"]): r["source"] for r in inputs}

@@ -19,8 +19,10 @@ from ridetherm.errors import InputError
 from ridetherm.output import write_atomic
 from ridetherm.scenario import Scenario, build, dump_scenario, paper_scenario, parse_scenario
 from ridetherm.simulate import Solver, simulate
+from ridetherm.stability import precheck
 
 ROOT = Path(__file__).resolve().parents[1]
+FUZZ = int(os.environ.get("RIDETHERM_FUZZ_EXAMPLES", "150"))  # raise for a deeper search
 
 
 def run_cli(args, monkeypatch, capsys):
@@ -184,12 +186,13 @@ def scenario_dicts(draw):
     return d
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=2 * FUZZ, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenario_dicts())
 def test_fuzz_scenario_loader_raises_only_input_error(data):
     try:
         s = parse_scenario(data)
-        build(s)
+        case, solver = build(s)
+        precheck(case, solver, unsafe=True)
     except InputError as e:
         assert str(e) and "\n" not in str(e)
 
@@ -211,7 +214,8 @@ finite = st.floats(min_value=1e-3, max_value=1e6, allow_nan=False, allow_infinit
 
 
 @settings(max_examples=100, deadline=None)
-@given(m1=finite, x8=finite, speed=finite, seed=st.integers(0, 2**63), rpm=finite,
+@given(m1=finite, x8=finite, speed=st.floats(0.1, 1e3), seed=st.integers(0, 2**63),
+       rpm=st.floats(1e-3, 1e5),
        pt=st.sampled_from(["ice", "em", "none"]), law=st.sampled_from(["corrected", "as-printed"]),
        dt=st.floats(1e-6, 1e-2), sub=st.integers(1, 50))  # fmt: skip
 def test_round_trip_exact(m1, x8, speed, seed, rpm, pt, law, dt, sub):
@@ -311,3 +315,36 @@ def test_stored_run_memory_is_what_is_stored_and_excitation_has_no_drift():
     w = 2 * np.pi * case.road.frequencies
     tol = 2 * np.finfo(float).eps * np.sum(case.road.amplitudes * (w * 200.0 + np.pi))
     np.testing.assert_allclose(r.q0[0, k], x, rtol=0, atol=tol)
+
+
+NUMERIC_FIELDS = [
+    ("vehicle", "m1"), ("vehicle", "m2"), ("vehicle", "m3"), ("vehicle", "x1"),
+    ("vehicle", "x3"), ("vehicle", "x5"), ("vehicle", "x8"), ("vehicle", "x10"),
+    ("vehicle", "x12"), ("road", "speed"), ("road", "A0"), ("road", "B0"), ("road", "f_min"),
+    ("road", "f_max"), ("powertrain", "rpm"), ("powertrain", "crank_radius"),
+    ("powertrain", "rod_ratio"), ("solver", "dt"), ("solver", "max_rate"),
+]  # fmt: skip
+extreme = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False),
+    st.sampled_from([0.0, -0.0, 1e-300, 1e300, -1.0, 5e-324, 1.7976931348623157e308]),
+)
+
+
+@settings(max_examples=FUZZ, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(NUMERIC_FIELDS), extreme), min_size=1, max_size=3))
+def test_fuzz_extreme_values_end_to_end(changes):
+    """Extreme numbers give an InputError or a run that is finite or marked failed."""
+    data: dict = {"solver": {"steps": 40}, "road": {"harmonics": 5}}
+    for (sec, key), val in changes:
+        data.setdefault(sec, {})[key] = val
+    try:
+        case, solver = build(parse_scenario(data))
+        precheck(case, solver, unsafe=True)
+        r = simulate(case, solver, store=False)
+    except InputError as e:
+        assert "\n" not in str(e)
+        return
+    if r.success[0]:
+        assert np.all(np.isfinite(r.rms)) and np.all(np.isfinite(r.energy))
+    else:
+        assert "diverged at t = " in r.messages[0]

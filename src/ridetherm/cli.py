@@ -125,13 +125,8 @@ def _warn(study) -> None:
         err_console.print(f"[yellow]ridetherm: warning:[/yellow] {w}")
 
 
-#: Paper figure numbers of the partial-coherence plots, by (element, powertrain).
-PAPER_FIGS = {("tyre", "ice"): 6, ("tyre", "em"): 7, ("suspension", "ice"): 8,
-              ("suspension", "em"): 9, ("mount", "ice"): 10, ("mount", "em"): 11}  # fmt: skip
-
-
-def _coherence_outputs(study, outdir: Path, plots: bool, paper_numbers: bool) -> list:
-    """Compute the coherence of every run, write coherence.csv (and figures), print a summary."""
+def _coherence_outputs(study, outdir: Path, paper_numbers: bool) -> list:
+    """Compute the coherence of every run, write coherence.csv, print a summary."""
     from .output import write_csv
     from .spectral import coherence_table
     from .study import coherence
@@ -182,27 +177,18 @@ def _coherence_outputs(study, outdir: Path, plots: bool, paper_numbers: bool) ->
         "[dim]Coherence estimates are biased upward by ≈1/n_d; values below the significance "
         "level are indistinguishable from independent signals (SPEC §6).[/dim]"
     )
-    if plots:
-        from .plots import plot_multiple_coherence, plot_ordinary_coherence, plot_partial_coherence
-
-        fig = None
-        for res, lab in zip(results, study.labels, strict=True):
-            fig = plot_ordinary_coherence(res, ax=None if fig is None else fig.axes[0],
-                                          label=lab.upper())  # fmt: skip
-        fig.savefig(outdir / ("fig5_input_coherence.png" if paper_numbers else
-                              "input_coherence.png"), dpi=100)  # fmt: skip
-        for res, lab in zip(results, study.labels, strict=True):
-            for el in res.output_names:
-                num = PAPER_FIGS.get((el, lab)) if paper_numbers else None
-                name = f"fig{num}_partial_{el}_{lab}.png" if num else f"partial_{el}_{lab}.png"
-                f = plot_partial_coherence(res, el)
-                f.axes[0].set_title(
-                    (f"Fig. {num} — " if num else "") + f"partial coherence, {el}, {lab.upper()} "
-                    f"(n_d = {res.n_averages})"
-                )
-                f.savefig(outdir / name, dpi=100)
-            plot_multiple_coherence(res).savefig(outdir / f"multiple_{lab}.png", dpi=100)
     return results
+
+
+def _save_figures(study, results, outdir: Path, *, time_histories: bool = True) -> list:
+    """Render the study's figures once and write them as PNG files; return them."""
+    from .figures import study_figures
+    from .output import write_atomic
+
+    figs = study_figures(study, results, time_histories=time_histories)
+    for f in figs:
+        write_atomic(outdir / f.filename, f.png)
+    return figs
 
 
 UnsafeOpt = Annotated[
@@ -216,6 +202,9 @@ def paper(
     out: OutOpt = None,
     overwrite: OverwriteOpt = False,
     plots: Annotated[bool, typer.Option(help="Write the PNG figures.")] = True,
+    report: Annotated[
+        bool, typer.Option(help="Write report.html (self-contained, with all figures).")
+    ] = True,
     unsafe: UnsafeOpt = False,
 ) -> None:
     """Reproduce the paper's study: Table 3 and Figs. 3, 5–11 for the ICE and the EM vehicle.
@@ -223,12 +212,15 @@ def paper(
     Runs both paper vehicles (Tables 1–2) with the paper's solver (RK4, dt = 1 ms, 20 000
     steps) and the built-in defaults for what the paper leaves out, prints Table 3 beside the
     published values with ratios, checks the paper's claims, and writes into the output
-    folder: table3.csv, coherence.csv, inputs.csv, the two scenario files, and the figures.
+    folder: table3.csv, coherence.csv, inputs.csv, the two scenario files, the figures and
+    report.html, a self-contained report to hand to colleagues.
     """
     from .output import prepare_out, write_csv
     from .study import paper_claims, paper_study, paper_table3, step_check
 
-    outdir = prepare_out(out, "paper", overwrite=overwrite, guard=("table3.csv", "coherence.csv"))
+    outdir = prepare_out(
+        out, "paper", overwrite=overwrite, guard=("table3.csv", "coherence.csv", "report.html")
+    )
     study = paper_study(unsafe=unsafe)
     _warn(study)
     study.result.raise_on_failure()
@@ -259,24 +251,20 @@ def paper(
     for claim, ok in paper_claims(study):
         out_console.print(f"  {'[green]holds[/green]' if ok else '[red]FAILS[/red]'}  {claim}")
     _print_checks(study, step_check(study))
-    _coherence_outputs(study, outdir, plots, paper_numbers=True)
+    results = _coherence_outputs(study, outdir, paper_numbers=True)
     _print_assumptions(study.scenarios)
     out_console.print(
         "[yellow]Note:[/yellow] the paper's MW tyre power comes from critical-level tyre damping "
         "(x8) and road amplitudes that grow up to 500 Hz; the paper itself says it is "
         "overestimated (SPEC §8). Absolute values depend on the assumed A0, B0, v, r, λ."
     )
-    if plots:
-        from .plots import plot_power, plot_power_all
+    figs = _save_figures(study, results, outdir) if plots or report else None
+    if report:
+        from .report import command_line, write_report
 
-        em = study.labels.index("em")
-        fig = plot_power(study.result, "mount", em)
-        fig.axes[0].set_title("Fig. 3 — thermal power in the EM powertrain mount")
-        fig.savefig(outdir / "fig3_em_mount_power.png", dpi=120)
-        for b, lab in enumerate(study.labels):
-            plot_power_all(study.result, b, title=f"Thermal power, {lab.upper()} vehicle").savefig(
-                outdir / f"power_{lab}.png", dpi=110
-            )
+        write_report(study, outdir / "report.html", overwrite=True, command=command_line(),
+                     figures=figs, coherence_results=results)  # fmt: skip
+        out_console.print(f"Report: [bold]{outdir / 'report.html'}[/bold]")
     out_console.print(f"Results written to [bold]{outdir}[/bold]")
 
 
@@ -346,9 +334,7 @@ def run(
     if histories:
         write_atomic(outdir / "histories.csv", _histories_csv(r))
     if plots:
-        from .plots import plot_power_all
-
-        plot_power_all(r, 0, title=s.name).savefig(outdir / f"power_{s.label}.png", dpi=110)
+        _save_figures(study, None, outdir)
     out_console.print(f"Results written to [bold]{outdir}[/bold]")
 
 
@@ -377,7 +363,9 @@ def coherence_cmd(
     _warn(study)
     study.result.raise_on_failure()
     _write_inputs(outdir, study.scenarios)
-    _coherence_outputs(study, outdir, plots, paper_numbers=False)
+    results = _coherence_outputs(study, outdir, paper_numbers=False)
+    if plots:
+        _save_figures(study, results, outdir, time_histories=False)
     out_console.print(f"Results written to [bold]{outdir}[/bold]")
 
 
@@ -414,6 +402,15 @@ def _progress_for(total_steps: int):
             prog.stop()
 
     return cb
+
+
+def _register_commands() -> None:
+    from .cli_report import register as register_report
+
+    register_report(app)
+
+
+_register_commands()
 
 
 def main() -> None:

@@ -82,6 +82,18 @@ M2 = Annotated[float, _units("m²")]
 Ratio = Annotated[float, _units("-")]
 
 
+# Validity limits of the tool (assumption): far outside what a car's parts can be, and
+# inside them the arithmetic of every run stays finite. A value outside is refused at the
+# boundary with the range in the message.
+MASS_MIN, MASS_MAX = 1e-3, 1e6  # [kg]
+SPRING_MAX = 1e12  # |stiffness coefficient| [N/m^p]
+DAMPER_MAX = 1e9  # damping coefficient [N s^p/m^p]
+SPEED_MIN, SPEED_MAX = 0.1, 1e3  # [m/s]; the road laws divide by v
+FREQ_MAX = 1e6  # [Hz]
+RPM_MAX = 1e5  # [rpm]
+DT_MIN = 1e-9  # [s]
+
+
 class _Model(BaseModel):
     model_config = ConfigDict(
         extra="forbid", frozen=True, allow_inf_nan=False, validate_default=True
@@ -92,16 +104,22 @@ class _Model(BaseModel):
 
 
 def _T2(name: str, typ_unit: str, desc: str) -> Any:
-    return Q(typ_unit, TABLE2[name].value, "paper Table 2", desc)
+    return Q(typ_unit, TABLE2[name].value, "paper Table 2", desc, ge=-SPRING_MAX, le=SPRING_MAX)
 
 
 class PaperVehicle(_Model):
     """The paper's three-mass vehicle in its own notation (eqs. 1–3, Tables 1–2)."""
 
     kind: Literal["paper"] = "paper"
-    m1: Kg = Q("kg", MASSES["ice"][0], "paper Table 1 (ICE)", "unsprung mass", gt=0)
-    m2: Kg = Q("kg", MASSES["ice"][1], "paper Table 1 (ICE)", "sprung mass", gt=0)
-    m3: Kg = Q("kg", MASSES["ice"][2], "paper Table 1 (ICE)", "powertrain mass", gt=0)
+    m1: Kg = Q(
+        "kg", MASSES["ice"][0], "paper Table 1 (ICE)", "unsprung mass", ge=MASS_MIN, le=MASS_MAX
+    )
+    m2: Kg = Q(
+        "kg", MASSES["ice"][1], "paper Table 1 (ICE)", "sprung mass", ge=MASS_MIN, le=MASS_MAX
+    )
+    m3: Kg = Q(
+        "kg", MASSES["ice"][2], "paper Table 1 (ICE)", "powertrain mass", ge=MASS_MIN, le=MASS_MAX
+    )
     x1: NperM = _T2("x1", "N/m", "tyre stiffness, linear")
     x2: NperM2 = _T2("x2", "N/m²", "tyre stiffness, quadratic")
     x3: NperM3 = _T2("x3", "N/m³", "tyre stiffness, cubic")
@@ -110,23 +128,23 @@ class PaperVehicle(_Model):
     x6: NperM = _T2("x6", "N/m", "mount stiffness, linear")
     x7: NperM3 = _T2("x7", "N/m³", "mount stiffness, cubic")
     x8: NsPerM = Field(
-        TABLE2["x8"].value, ge=0, description="tyre damping, linear",
+        TABLE2["x8"].value, ge=0, le=DAMPER_MAX, description="tyre damping, linear",
         json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
     )  # fmt: skip
     x9: NsPerM = Field(
-        TABLE2["x9"].value, ge=0, description="suspension damping, linear",
+        TABLE2["x9"].value, ge=0, le=DAMPER_MAX, description="suspension damping, linear",
         json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
     )  # fmt: skip
     x10: Ns2PerM2 = Field(
-        TABLE2["x10"].value, ge=0, description="suspension damping, quadratic-sign",
+        TABLE2["x10"].value, ge=0, le=DAMPER_MAX, description="suspension damping, quadratic-sign",
         json_schema_extra={"unit": "N s²/m²", "source": "paper Table 2"},
     )  # fmt: skip
     x11: NsPerM = Field(
-        TABLE2["x11"].value, ge=0, description="mount damping, linear",
+        TABLE2["x11"].value, ge=0, le=DAMPER_MAX, description="mount damping, linear",
         json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
     )  # fmt: skip
     x12: Ns2PerM2 = Field(
-        TABLE2["x12"].value, ge=0, description="mount damping, quadratic-sign",
+        TABLE2["x12"].value, ge=0, le=DAMPER_MAX, description="mount damping, quadratic-sign",
         json_schema_extra={"unit": "N s²/m²", "source": "paper Table 2"},
     )  # fmt: skip
     force_law: Literal["corrected", "as-printed"] = Field(
@@ -144,10 +162,10 @@ class ElementSpec(_Model):
     """One element of a general chain."""
 
     name: str = Field(description="label, e.g. 'tyre'")
-    spring: list[float] = Field(
+    spring: list[Annotated[float, Field(ge=-SPRING_MAX, le=SPRING_MAX)]] = Field(
         description="spring coefficients of D, D², D³, … [N/m, N/m², N/m³, …]", min_length=1
     )
-    damper: list[Annotated[float, Field(ge=0)]] = Field(
+    damper: list[Annotated[float, Field(ge=0, le=DAMPER_MAX)]] = Field(
         description="damper coefficients of Ḋ, Ḋ|Ḋ|, … [N s/m, N s²/m², …]", min_length=1
     )
 
@@ -156,7 +174,9 @@ class ChainVehicle(_Model):
     """Any number of masses from the road up, element i below mass i (SPEC §2)."""
 
     kind: Literal["chain"] = "chain"
-    masses: list[Annotated[Kg, Field(gt=0)]] = Field(min_length=1, description="[kg]")
+    masses: list[Annotated[Kg, Field(ge=MASS_MIN, le=MASS_MAX)]] = Field(
+        min_length=1, description="[kg]"
+    )
     mass_names: list[str] = Field(default_factory=list)
     elements: list[ElementSpec]
     forced: int = Field(-1, description="mass index carrying F_in (default: top mass)")
@@ -178,15 +198,15 @@ class PaperRoad(_Model):
     """The paper's polyharmonic road, eqs. 6–8: ``A(f) = (A0 + B0 f)/v``."""
 
     kind: Literal["paper"] = "paper"
-    speed: MPS = Q("m/s", 20.0, _ASSUMED, "vehicle speed v", gt=0)
-    A0: M2PerS = Q("m²/s", 2e-2, _ASSUMED, "amplitude law constant", ge=0)
-    B0: M2 = Q("m²", 4e-5, _ASSUMED, "amplitude law slope", ge=0)
+    speed: MPS = Q("m/s", 20.0, _ASSUMED, "vehicle speed v", ge=SPEED_MIN, le=SPEED_MAX)
+    A0: M2PerS = Q("m²/s", 2e-2, _ASSUMED, "amplitude law constant", ge=0, le=10.0)
+    B0: M2 = Q("m²", 4e-5, _ASSUMED, "amplitude law slope", ge=0, le=1.0)
     harmonics: int = Field(
         83, ge=1, le=100_000, description="number of road harmonics N",
         json_schema_extra={"unit": "", "source": "paper §1.4"},
     )  # fmt: skip
-    f_min: Hertz = Q("Hz", 0.05, "paper §1.4", "lowest harmonic", gt=0)
-    f_max: Hertz = Q("Hz", 500.0, "paper §1.4", "highest harmonic", gt=0)
+    f_min: Hertz = Q("Hz", 0.05, "paper §1.4", "lowest harmonic", gt=0, le=FREQ_MAX)
+    f_max: Hertz = Q("Hz", 500.0, "paper §1.4", "highest harmonic", gt=0, le=FREQ_MAX)
     spacing: Literal["linear", "log"] = Field(
         "linear", description="spacing of the harmonic frequencies",
         json_schema_extra={"unit": "", "source": _ASSUMED},
@@ -209,12 +229,12 @@ class IsoRoad(_Model):
     road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"] = Field(
         "C", description="ISO 8608 class", json_schema_extra={"source": "assumption"}
     )
-    speed: MPS = Q("m/s", 20.0, "assumption", "vehicle speed", gt=0)
+    speed: MPS = Q("m/s", 20.0, "assumption", "vehicle speed", ge=SPEED_MIN, le=SPEED_MAX)
     harmonics: int = Field(200, ge=1, le=100_000, description="number of harmonics")
-    f_min: Hertz = Q("Hz", 0.5, "assumption", "lowest harmonic", gt=0)
-    f_max: Hertz = Q("Hz", 50.0, "assumption", "highest harmonic", gt=0)
+    f_min: Hertz = Q("Hz", 0.5, "assumption", "lowest harmonic", gt=0, le=FREQ_MAX)
+    f_max: Hertz = Q("Hz", 50.0, "assumption", "highest harmonic", gt=0, le=FREQ_MAX)
     spacing: Literal["linear", "log"] = Field("log", description="frequency spacing")
-    waviness: Ratio = Q("-", 2.0, "ISO 8608", "PSD exponent w", gt=0)
+    waviness: Ratio = Q("-", 2.0, "ISO 8608", "PSD exponent w", gt=0, le=10.0)
     seed: int = Field(1, ge=0, description="seed of the random phases")
 
     def series(self) -> HarmonicSeries:
@@ -228,9 +248,15 @@ class TableRoad(_Model):
     """An explicit harmonic table: ``q0 = Σ a_k sin(2π f_k t + φ_k)``."""
 
     kind: Literal["table"] = "table"
-    frequencies: list[Annotated[Hertz, Field(ge=0)]] = Field(description="[Hz]", min_length=1)
-    amplitudes: list[Meter] = Field(description="[m]", min_length=1)
-    phases: list[float] = Field(description="[rad]", min_length=1)
+    frequencies: list[Annotated[Hertz, Field(ge=0, le=FREQ_MAX)]] = Field(
+        description="[Hz]", min_length=1
+    )
+    amplitudes: list[Annotated[Meter, Field(ge=-10.0, le=10.0)]] = Field(
+        description="[m]", min_length=1
+    )
+    phases: list[Annotated[float, Field(ge=-1e6, le=1e6)]] = Field(
+        description="[rad]", min_length=1
+    )
 
     def series(self) -> HarmonicSeries:
         return HarmonicSeries(self.frequencies, self.amplitudes, self.phases)
@@ -243,10 +269,10 @@ class IcePowertrain(_Model):
     """Inline four, second-order inertial force (eq. 4)."""
 
     kind: Literal["ice"] = "ice"
-    rpm: RPM = Q("rpm", 1500.0, "paper §2", "crankshaft speed", gt=0)
-    reciprocating_mass: Kg = Q("kg", 1.0, "paper §2", "m_k per cylinder", ge=0)
+    rpm: RPM = Q("rpm", 1500.0, "paper §2", "crankshaft speed", gt=0, le=RPM_MAX)
+    reciprocating_mass: Kg = Q("kg", 1.0, "paper §2", "m_k per cylinder", ge=0, le=1e3)
     crank_radius: Meter = Q(
-        "m", 0.0464, "assumption (stroke 92.8 mm, a common 2.0 L four; SPEC §3)", "r", gt=0
+        "m", 0.0464, "assumption (stroke 92.8 mm, a common 2.0 L four; SPEC §3)", "r", gt=0, le=1.0
     )
     rod_ratio: Ratio = Q("-", 0.30, "assumption (car engines 0.28–0.33; SPEC §3)", "λ = r/l",
                          gt=0, lt=1)  # fmt: skip
@@ -260,15 +286,15 @@ class EmPowertrain(_Model):
     """Electric-motor harmonics (eq. 5). Defaults: the paper's §2 set, used for its results."""
 
     kind: Literal["em"] = "em"
-    rpm: RPM = Q("rpm", 1500.0, "paper §2", "rotor speed", gt=0)
-    power: Watt = Q("W", 150e3, "paper §2", "rated power P_e", ge=0)
-    k_r: Ratio = Q("-", 0.1, "paper §2 (§1.3 gives 0.05)", "radial coefficient", ge=0)
-    eps: list[Annotated[Ratio, Field(ge=0)]] = Field(
+    rpm: RPM = Q("rpm", 1500.0, "paper §2", "rotor speed", gt=0, le=RPM_MAX)
+    power: Watt = Q("W", 150e3, "paper §2", "rated power P_e", ge=0, le=1e8)
+    k_r: Ratio = Q("-", 0.1, "paper §2 (§1.3 gives 0.05)", "radial coefficient", ge=0, le=10.0)
+    eps: list[Annotated[Ratio, Field(ge=0, le=10.0)]] = Field(
         default_factory=lambda: [0.01, 0.01, 0.01],
         min_length=1,
         json_schema_extra={"unit": "-", "source": "paper §2 (§1.3 gives 0.02, 0.01, 0.005)"},
     )
-    phases: list[float] | None = Field(
+    phases: list[Annotated[float, Field(ge=-1e6, le=1e6)]] | None = Field(
         None, json_schema_extra={"unit": "rad", "source": "assumption: all 0 (SPEC §3)"}
     )
     poles: int = Field(8, ge=2, json_schema_extra={"unit": "", "source": "paper §2"})
@@ -297,7 +323,7 @@ class NoPowertrain(_Model):
 class SolverSpec(_Model):
     """Fixed-step RK4 (paper §2)."""
 
-    dt: Second = Q("s", 1e-3, "paper §2", "output step", gt=0)
+    dt: Second = Q("s", 1e-3, "paper §2", "output step", ge=DT_MIN, le=1.0)
     steps: int = Field(
         20_000, ge=1, le=10**9, description="number of output steps (record = steps · dt)",
         json_schema_extra={"unit": "", "source": "paper §2"},
@@ -306,8 +332,10 @@ class SolverSpec(_Model):
         1, ge=1, le=10_000, description="RK4 steps per output step (internal step dt/substeps)",
         json_schema_extra={"unit": "", "source": "paper §2 (none)"},
     )  # fmt: skip
-    max_deflection: Meter = Q("m", 1.0, "assumption (divergence bound)", "largest |D|", gt=0)
-    max_rate: MPS = Q("m/s", 1e3, "assumption (divergence bound)", "largest |Ḋ|", gt=0)
+    max_deflection: Meter = Q(
+        "m", 1.0, "assumption (divergence bound)", "largest |D|", gt=0, le=1e6
+    )
+    max_rate: MPS = Q("m/s", 1e3, "assumption (divergence bound)", "largest |Ḋ|", gt=0, le=1e9)
 
     def settings(self) -> Solver:
         return Solver(dt=self.dt, steps=self.steps, substeps=self.substeps,

@@ -184,6 +184,31 @@ class BatchResult:
             raise SimulationError(self.messages[b])
 
 
+def _messages(state: KernelState, names: tuple[str, ...], solver: Solver):
+    """Why and when each run stopped (``"ok"`` for successful runs) and the failure times."""
+    B = state.status.shape[0]
+    messages: list[str] = []
+    fail_time = np.full(B, np.nan)
+    dt, k = solver.dt, solver.substeps
+    for b in range(B):
+        if state.status[b] == STATUS_OK:
+            messages.append("ok")
+            continue
+        ft = state.fail_step[b] * dt
+        fail_time[b] = ft
+        el = names[state.fail_element[b]]
+        what = (
+            "its state became non-finite"
+            if state.status[b] == STATUS_NONFINITE
+            else f"|D| > {solver.max_deflection:g} m or |Ḋ| > {solver.max_rate:g} m/s"
+        )
+        messages.append(
+            f"run {b} diverged at t = {ft:.6g} s in element '{el}': {what}; "
+            f"reduce solver.dt (now {dt:g} s) or raise solver.substeps (now {k})"
+        )
+    return messages, fail_time
+
+
 def _pack(cases: Sequence[Case]):
     n = cases[0].chain.n
     for i, c in enumerate(cases):
@@ -251,7 +276,6 @@ def simulate(
     B, n = masses.shape
     E = len(uniq)
     N, k, dt, h = solver.steps, solver.substeps, solver.dt, solver.h
-    t = solver.time()
     state = KernelState.zeros(B, n)
 
     # excitation at t = 0 and the power of the (zero) initial state
@@ -292,25 +316,18 @@ def simulate(
             break
 
     ok = state.status == STATUS_OK
-    names = cases[0].chain.element_names
-    messages = []
-    fail_time = np.full(B, np.nan)
-    for b in range(B):
-        if ok[b]:
-            messages.append("ok")
-            continue
-        ft = state.fail_step[b] * dt
-        fail_time[b] = ft
-        el = names[state.fail_element[b]]
-        what = (
-            "its state became non-finite"
-            if state.status[b] == STATUS_NONFINITE
-            else f"|D| > {solver.max_deflection:g} m or |Ḋ| > {solver.max_rate:g} m/s"
-        )
-        messages.append(
-            f"run {b} diverged at t = {ft:.6g} s in element '{el}': {what}; "
-            f"reduce solver.dt (now {dt:g} s) or raise solver.substeps (now {k})"
-        )
+
+    # failed runs may hold huge or non-finite states: their statistics become NaN (masked by
+    # `success`), so overflow there is expected and silenced; successful runs stay within
+    # the solver's bounds and cannot overflow
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _finish(cases, uniq, index, state, solver, masses, spring, q0_start, ok,
+                       (q_s, v_s, p_s, ex_s) if store else None)  # fmt: skip
+
+
+def _finish(cases, uniq, index, state, solver, masses, spring, q0_start, ok, stored):
+    B, n = masses.shape
+    N, dt, h = solver.steps, solver.dt, solver.h
     nan = np.where(ok, 1.0, np.nan)
     rms = np.sqrt(state.sum_p2 / (N + 1)) * nan[:, None]
     energy = state.acc[:, 1:] * nan[:, None]
@@ -322,14 +339,16 @@ def simulate(
     residual = work_in - energy.sum(axis=1) - (mech_end - mech_start)
 
     hist = {}
-    if store:
+    if stored is not None:
+        q_s, v_s, p_s, ex_s = stored
         hist = dict(
             q=q_s, v=v_s, power=p_s, q0=ex_s[0][index], q0_dot=ex_s[1][index],
             f_in=ex_s[2][index],
         )  # fmt: skip
+    messages, fail_time = _messages(state, cases[0].chain.element_names, solver)
     return BatchResult(
-        t=t,
-        element_names=names,
+        t=solver.time(),
+        element_names=cases[0].chain.element_names,
         mass_names=cases[0].chain.mass_names,
         rms=rms,
         energy=energy,

@@ -432,7 +432,8 @@ def precheck(case: Case, solver: Solver, *, unsafe: bool = False) -> PrecheckRep
     p = case.chain.pack()
     n = p.masses.size
     dt, k, h = solver.dt, solver.substeps, solver.h
-    vel, dfl = response_bounds(p, case.road, case.force)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is an infinite bound
+        vel, dfl = response_bounds(p, case.road, case.force)
     lam_rest = np.linalg.eigvals(linearise(p))
     finite = bool(np.all(np.isfinite(vel)) and np.all(np.isfinite(dfl)))
     if finite:

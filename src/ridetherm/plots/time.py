@@ -13,7 +13,7 @@ __all__ = ["plot_power", "plot_power_all"]
 
 def _axes(ax: Axes | None, figsize=(8.0, 3.5)) -> tuple[Figure, Axes]:
     if ax is None:
-        fig = Figure(figsize=figsize, layout="constrained")
+        fig = Figure(figsize=figsize, layout="tight")
         return fig, fig.add_subplot()
     return ax.get_figure(), ax
 
@@ -71,7 +71,7 @@ def plot_power(
 def plot_power_all(result: BatchResult, run: int = 0, *, title: str = "") -> Figure:
     """One panel per element: ``P_i(t)`` [W] of one run, log scale where it spans decades."""
     n = len(result.element_names)
-    fig = Figure(figsize=(8.0, 2.4 * n), layout="constrained")
+    fig = Figure(figsize=(8.0, 2.4 * n), layout="tight")
     axes = fig.subplots(n, 1, sharex=True)
     for i, ax in enumerate(np.atleast_1d(axes)):
         plot_power(result, i, run, ax=ax)
