@@ -1,8 +1,9 @@
-"""Benchmark of ridetherm.spectral.coherence_analysis on signals of the paper's shape.
+"""Benchmark of the frequency analysis of one paper run (issue 3).
 
-Two inputs (a 50 Hz engine force, a random-phase 83-harmonic road profile) and three outputs
-(nonlinear functions of filtered inputs, like dissipated powers), 20001 samples at 1 kHz,
-Welch nperseg=2048, noverlap=1024. Baseline, measured in the same run: scipy.signal.coherence
+The signals are those of the paper's ICE run (20 000 steps at dt = 1 ms, 83 road harmonics):
+two inputs (engine force F_in, road q0) and three outputs (dissipated power of tyre,
+suspension, mount), 20 001 samples at 1 kHz, Welch nperseg=2048, noverlap=1024 — the
+scenario's analysis defaults. ``--synthetic`` uses synthetic signals of the same shape. Baseline, measured in the same run: scipy.signal.coherence
 called pair by pair for the 2×3 input–output pairs and the input–input pair. The baseline gives
 only ordinary coherence; coherence_analysis also gives partial and multiple coherence.
 
@@ -62,8 +63,20 @@ def best_of(func: Callable[[], object], repeats: int) -> float:
     return float(best)
 
 
+def paper_run_signals() -> tuple[np.ndarray, np.ndarray]:
+    """Inputs (F_in [N], q0 [m]) and outputs (P_i [W]) of the paper's ICE run."""
+    from ridetherm.scenario import build, paper_scenario
+    from ridetherm.simulate import simulate
+
+    r = simulate(*build(paper_scenario("ice")))
+    return np.stack([r.f_in[0], r.q0[0]]), r.power[0].T
+
+
 def main() -> None:
-    inputs, outputs = paper_shaped_signals()
+    import sys
+
+    synthetic = "--synthetic" in sys.argv
+    inputs, outputs = paper_shaped_signals() if synthetic else paper_run_signals()
 
     def ours() -> CoherenceResult:
         return coherence_analysis(
@@ -96,7 +109,7 @@ def main() -> None:
     t_ours = best_of(ours, REPEATS)
     t_base = best_of(baseline, REPEATS)
     print(
-        f"signals: 2 inputs + 3 outputs, {N_SAMPLES} samples at {FS:g} Hz, "
+        f"signals ({'synthetic' if synthetic else 'paper ICE run'}): 2 inputs + 3 outputs, {N_SAMPLES} samples at {FS:g} Hz, "
         f"nperseg={NPERSEG}, noverlap={NOVERLAP}, n_d={res.n_averages}, "
         f"best of {REPEATS}"
     )
