@@ -348,3 +348,18 @@ def test_fuzz_extreme_values_end_to_end(changes):
         assert np.all(np.isfinite(r.rms)) and np.all(np.isfinite(r.energy))
     else:
         assert "diverged at t = " in r.messages[0]
+
+
+def test_batch_marks_only_the_failed_run_and_keeps_the_rest():
+    solver = {"dt": 0.005, "steps": 400}
+    good, sv = build(parse_scenario({"road": {"f_max": 90.0}, "solver": solver}))
+    bad, _ = build(parse_scenario({"road": {"f_max": 90.0, "A0": 0.2}, "solver": solver}))
+    alone = simulate(good, sv)
+    assert alone.success.all()
+    both = simulate([bad, good], sv)
+    assert list(both.success) == [False, True]
+    assert "run 0 diverged at t = " in both.messages[0] and "'tyre'" in both.messages[0]
+    assert both.messages[1] == "ok" and math.isnan(both.fail_time[1])
+    assert np.array_equal(both.rms[1], alone.rms[0])
+    assert np.array_equal(both.power[1], alone.power[0])
+    assert 0 < both.fail_time[0] < sv.duration
