@@ -405,9 +405,11 @@ def _progress_for(total_steps: int):
 
 
 def _register_commands() -> None:
+    from .cli_batch import register as register_batch
     from .cli_report import register as register_report
 
     register_report(app)
+    register_batch(app)
 
 
 _register_commands()
@@ -416,7 +418,9 @@ _register_commands()
 def main() -> None:
     """Entry point of the ``ridetherm`` console script."""
     try:
-        app(standalone_mode=False)
+        rc = app(standalone_mode=False)  # returns the exit code of typer.Exit / Ctrl-C
+        if isinstance(rc, int) and rc:
+            sys.exit(rc)
     except SystemExit:
         raise
     except InputError as e:

@@ -350,10 +350,7 @@ _NPAR = 24
 # offsets (in units of LANES) into the flat local buffer
 _Y = 0  # q1 q2 q3 v1 v2 v3
 _A = 6  # W E1 E2 E3
-_T = 10  # trial state
-_S = 16  # Σ weighted k of the state
-_SA = 22  # Σ weighted k of the integrals
-_P = 26  # parameters (_NPAR)
+_P = 10  # parameters (_NPAR)
 _X = _P + _NPAR  # excitation at j, j+1, j+2: (q0, q̇0, F_in) × 3
 _SP = _X + 9  # Σ P_i, Σ P_i²
 _BAD = _SP + 6
@@ -364,7 +361,7 @@ _FM = {"contract"}
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _lane_f(q1, q2, q3, v1, v2, v3, q0, q0d, fin, im1, im2, im3, k11, k12, k13, k21, k22, k23,
-            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3):  # fmt: skip # pragma: no cover
+            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3):  # fmt: skip
     """Derivative of the extended state of one run (eqs. 1–3 and 9), as :func:`_deriv`."""
     D1 = q1 - q0
     V1 = v1 - q0d
@@ -388,17 +385,27 @@ def _lane_f(q1, q2, q3, v1, v2, v3, q0, q0d, fin, im1, im2, im3, k11, k12, k13, 
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_step(w, nl, h):  # pragma: no cover - compiled
+def _lane_step(w, nl, h, output, bound_d, bound_v):  # pragma: no cover - compiled
     """One RK4 step (four stages, same arithmetic as :func:`_rk4_chunk`) for lanes 0 … nl-1.
 
     Everything of a lane is read once and kept in registers through the four stages; the
-    loop over lanes is the one the compiler vectorises.
+    loop over lanes is the one the compiler vectorises. With ``output`` the power at the new
+    state is added to the sums and each lane's divergence flag set; returns the number of
+    flagged lanes.
     """
+    if output:
+        return _lane_loop(w, nl, h, True, bound_d, bound_v)
+    return _lane_loop(w, nl, h, False, bound_d, bound_v)
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_loop(w, nl, h, output, bound_d, bound_v):  # pragma: no cover - compiled
     C = _C
     P = _P * C
     X = _X * C
     hh = 0.5 * h
     h6 = h / 6.0
+    nbad = 0
     for r in range(nl):
         im1 = w[P + 0 * C + r]
         im2 = w[P + 1 * C + r]
@@ -451,37 +458,34 @@ def _lane_step(w, nl, h):  # pragma: no cover - compiled
             y0 + h * c0, y1 + h * c1, y2 + h * c2, y3 + h * c3, y4 + h * c4, y5 + h * c5,
             xq2, xv2, xf2, im1, im2, im3, k11, k12, k13, k21, k22, k23,
             k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
-        w[0 * C + r] = y0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
-        w[1 * C + r] = y1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
-        w[2 * C + r] = y2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
-        w[3 * C + r] = y3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
-        w[4 * C + r] = y4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
-        w[5 * C + r] = y5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        y0 = y0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+        y1 = y1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+        y2 = y2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+        y3 = y3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+        y4 = y4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
+        y5 = y5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
+        w[0 * C + r] = y0
+        w[1 * C + r] = y1
+        w[2 * C + r] = y2
+        w[3 * C + r] = y3
+        w[4 * C + r] = y4
+        w[5 * C + r] = y5
         w[(_A + 0) * C + r] += h6 * (a6 + 2.0 * b6 + 2.0 * c6 + d6)
         w[(_A + 1) * C + r] += h6 * (a7 + 2.0 * b7 + 2.0 * c7 + d7)
         w[(_A + 2) * C + r] += h6 * (a8 + 2.0 * b8 + 2.0 * c8 + d8)
         w[(_A + 3) * C + r] += h6 * (a9 + 2.0 * b9 + 2.0 * c9 + d9)
-
-
-@nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_output(w, nl, bound_d, bound_v):  # pragma: no cover - compiled
-    """Power at the output sample (eq. 9), its sums, and the divergence flag of each lane."""
-    C = _C
-    P = _P * C
-    nbad = 0.0
-    for r in range(nl):
-        q1 = w[(_Y + 0) * C + r]
-        q2 = w[(_Y + 1) * C + r]
-        q3 = w[(_Y + 2) * C + r]
-        D1 = q1 - w[(_X + 6) * C + r]
-        V1 = w[(_Y + 3) * C + r] - w[(_X + 7) * C + r]
-        D2 = q2 - q1
-        V2 = w[(_Y + 4) * C + r] - w[(_Y + 3) * C + r]
-        D3 = q3 - q2
-        V3 = w[(_Y + 5) * C + r] - w[(_Y + 4) * C + r]
-        P1 = (w[P + 13 * C + r] * abs(V1) + w[P + 12 * C + r]) * V1 * V1
-        P2 = (w[P + 15 * C + r] * abs(V2) + w[P + 14 * C + r]) * V2 * V2
-        P3 = (w[P + 17 * C + r] * abs(V3) + w[P + 16 * C + r]) * V3 * V3
+        if not output:
+            continue
+        # output sample at the end of the step: power (eq. 9), its sums, divergence flag
+        D1 = y0 - xq2
+        V1 = y3 - xv2
+        D2 = y1 - y0
+        V2 = y4 - y3
+        D3 = y2 - y1
+        V3 = y5 - y4
+        P1 = (c12 * abs(V1) + c11) * V1 * V1
+        P2 = (c22 * abs(V2) + c21) * V2 * V2
+        P3 = (c32 * abs(V3) + c31) * V3 * V3
         w[(_SP + 0) * C + r] += P1
         w[(_SP + 1) * C + r] += P2
         w[(_SP + 2) * C + r] += P3
@@ -489,19 +493,19 @@ def _lane_output(w, nl, bound_d, bound_v):  # pragma: no cover - compiled
         w[(_SP + 4) * C + r] += P2 * P2
         w[(_SP + 5) * C + r] += P3 * P3
         # NaN compares false, so a non-finite lane is flagged too (bounds are finite here)
-        c2 = w[P + 22 * C + r]
-        c3 = w[P + 23 * C + r]
+        e2 = w[P + 22 * C + r]
+        e3 = w[P + 23 * C + r]
         ok = (
             (abs(D1) <= bound_d)
             & (abs(V1) <= bound_v)
-            & (abs(D2 * c2) <= bound_d)
-            & (abs(V2 * c2) <= bound_v)
-            & (abs(D3 * c3) <= bound_d)
-            & (abs(V3 * c3) <= bound_v)
+            & (abs(D2 * e2) <= bound_d)
+            & (abs(V2 * e2) <= bound_v)
+            & (abs(D3 * e3) <= bound_d)
+            & (abs(V3 * e3) <= bound_v)
         )
-        bad = 0.0 if ok else 1.0
-        w[_BAD * C + r] = bad
-        nbad += bad
+        w[_BAD * C + r] = 0.0 if ok else 1.0
+        # an integer count: a floating-point reduction would keep this loop from vectorising
+        nbad += 0 if ok else 1
     return nbad
 
 
@@ -525,7 +529,8 @@ def _lane_classify(w, r, n_el, bound_d, bound_v):  # pragma: no cover - compiled
 
 @nb.njit(cache=True)
 def _lane_retire(w, r):  # pragma: no cover - compiled
-    """Park a failed lane: zero state and parameters, so it stays at rest and is not re-flagged."""
+    """Park a failed lane: zero state, integrals and element laws, so it stays at rest and is
+    not flagged again."""
     C = _C
     for v in range(_P):
         w[v * C + r] = 0.0
@@ -541,7 +546,8 @@ def _lanes_chunk(
     exc_q0,
     exc_q0d,
     exc_fin,
-    shared,
+    shared_road,
+    shared_force,
     h,
     n_out,
     substeps,
@@ -581,21 +587,29 @@ def _lanes_chunk(
             for sub in range(substeps):
                 j = 2 * (s * substeps + sub)
                 for jj in range(3):
-                    if shared:
-                        x0 = exc_q0[j + jj, 0]
-                        x1 = exc_q0d[j + jj, 0]
-                        x2 = exc_fin[j + jj, 0]
+                    # 1-D rows give contiguous loads (2-D indexing here compiles to gathers)
+                    rq = exc_q0[j + jj]
+                    rv = exc_q0d[j + jj]
+                    rf = exc_fin[j + jj]
+                    if shared_road:
+                        x0 = rq[0]
+                        x1 = rv[0]
                         for r in range(nl):
                             w[(_X + 3 * jj) * C + r] = x0
                             w[(_X + 3 * jj + 1) * C + r] = x1
+                    else:
+                        for r in range(nl):
+                            w[(_X + 3 * jj) * C + r] = rq[b0 + r]
+                            w[(_X + 3 * jj + 1) * C + r] = rv[b0 + r]
+                    if shared_force:
+                        x2 = rf[0]
+                        for r in range(nl):
                             w[(_X + 3 * jj + 2) * C + r] = x2
                     else:
                         for r in range(nl):
-                            w[(_X + 3 * jj) * C + r] = exc_q0[j + jj, b0 + r]
-                            w[(_X + 3 * jj + 1) * C + r] = exc_q0d[j + jj, b0 + r]
-                            w[(_X + 3 * jj + 2) * C + r] = exc_fin[j + jj, b0 + r]
-                _lane_step(w, nl, h)
-            if _lane_output(w, nl, bound_d, bound_v) > 0.0:
+                            w[(_X + 3 * jj + 2) * C + r] = rf[b0 + r]
+                nbad = _lane_step(w, nl, h, sub == substeps - 1, bound_d, bound_v)
+            if nbad > 0:
                 for r in range(nl):
                     b = b0 + r
                     if w[_BAD * C + r] != 0.0 and status[b] == 0:
@@ -621,7 +635,7 @@ def pack_lanes(
     """Per-run parameters for :func:`rk4_lanes`, or ``None`` if the chains do not fit it.
 
     Fits: at most 3 masses, springs up to cubic, dampers linear plus quadratic-sign. Shorter
-    chains get massless-free dummy masses above them (1 kg, zero element law, never forced,
+    chains get dummy masses above them (1 kg, zero element law, never forced,
     never checked), which stay exactly at rest.
 
     Parameters
@@ -670,7 +684,8 @@ def rk4_lanes(
         From :func:`pack_lanes`.
     exc : tuple of ndarray, each shape (2 n_out substeps + 1, B) or (…, 1)
         ``q0`` [m], ``q̇0`` [m/s], ``F_in`` [N] on the half-step grid of this chunk, one column
-        per run — or a single column shared by every run (a parameter sweep).
+        per run — or a single column shared by every run (the road pair and the force each
+        on its own: a design sweep shares both, a Monte Carlo over the road the force).
     h : float
         Internal step [s].
     n_out, substeps, step0 : int
@@ -684,14 +699,18 @@ def rk4_lanes(
     """
     big = np.finfo(float).max
     q0, q0d, fin = (np.ascontiguousarray(a, dtype=float) for a in exc)
-    shared = q0.shape[1] == 1 and params.shape[0] != 1
-    if not shared and q0.shape[1] != params.shape[0]:
-        raise ValueError(f"excitation has {q0.shape[1]} columns for {params.shape[0]} runs")
+    B = params.shape[0]
+    for name, a in (("q0", q0), ("q0_dot", q0d), ("f_in", fin)):
+        if a.shape[1] not in (1, B) or a.shape[0] != 2 * n_out * substeps + 1:
+            raise ValueError(f"excitation {name} has shape {a.shape}: need "
+                             f"({2 * n_out * substeps + 1}, 1 or {B})")  # fmt: skip
+    if q0.shape[1] != q0d.shape[1]:
+        raise ValueError("q0 and q0_dot need the same number of columns")
     _lanes_chunk(
-        params, q0, q0d, fin, shared or q0.shape[1] == 1, float(h), int(n_out), int(substeps),
-        int(step0), min(float(bounds[0]), big), min(float(bounds[1]), big), int(n_elements),
-        state.y, state.acc, state.sum_p, state.sum_p2, state.status, state.fail_step,
-        state.fail_element,
+        params, q0, q0d, fin, q0.shape[1] == 1, fin.shape[1] == 1, float(h), int(n_out),
+        int(substeps), int(step0), min(float(bounds[0]), big), min(float(bounds[1]), big),
+        int(n_elements), state.y, state.acc, state.sum_p, state.sum_p2, state.status,
+        state.fail_step, state.fail_element,
     )  # fmt: skip
 
 
@@ -808,7 +827,8 @@ def solve_adaptive(
         return np.concatenate([dy[0], dacc[0]])
 
     sol = solve_ivp(rhs, (float(t_eval[0]), float(t_eval[-1])), np.zeros(3 * n + 1),
-                    method=method, t_eval=t_eval, rtol=rtol, atol=atol, max_step=max_step)  # fmt: skip
+                    method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                    max_step=max_step)  # fmt: skip
     Y = sol.y.T
     if Y.shape[0] != len(t_eval):
         Y = np.full((len(t_eval), 3 * n + 1), np.nan)
