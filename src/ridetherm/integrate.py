@@ -817,14 +817,16 @@ def solve_adaptive(
     message : str
     """
     n = masses.shape[0]
-    m2, k2, c2 = masses[None], spring[None], damper[None]
-    fo = np.array([forced])
+    m, k, c = (np.ascontiguousarray(a, dtype=float) for a in (masses, spring, damper))
+    F = np.empty(n)
 
     def rhs(t, yy):
+        # the kernel's compiled right-hand side (tested equal to the NumPy definition)
         q0, q0d = road(t)
-        dy, dacc = _deriv_numpy(yy[None, : 2 * n], np.array([q0]), np.array([q0d]),
-                                np.array([force(t)]), m2, k2, c2, fo)  # fmt: skip
-        return np.concatenate([dy[0], dacc[0]])
+        out = np.empty(3 * n + 1)
+        _deriv(yy[: 2 * n], q0, q0d, force(t), m, k, c, int(forced), out[: 2 * n],
+               out[2 * n :], F)  # fmt: skip
+        return out
 
     sol = solve_ivp(rhs, (float(t_eval[0]), float(t_eval[-1])), np.zeros(3 * n + 1),
                     method=method, t_eval=t_eval, rtol=rtol, atol=atol,

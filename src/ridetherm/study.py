@@ -225,12 +225,15 @@ def adaptive_check(
     p = case.chain.pack()
     t_eval = short.time()
 
-    def road(t):
-        x, v = case.road(np.array([t]))
-        return float(x[0]), float(v[0])
+    w_r, a_r, p_r = 2 * np.pi * case.road.frequencies, case.road.amplitudes, case.road.phases
+    w_f, a_f, p_f = 2 * np.pi * case.force.frequencies, case.force.amplitudes, case.force.phases
+
+    def road(t):  # the exact sums of eq. 6 and its derivative (no interpolation)
+        arg = w_r * t + p_r
+        return float(np.sin(arg) @ a_r), float(np.cos(arg) @ (a_r * w_r))
 
     def force(t):
-        return float(case.force(np.array([t]))[0][0])
+        return float(np.sin(w_f * t + p_f) @ a_f)
 
     f_top = max(case.road.f_max, case.force.f_max, 1.0)
     _, _, acc, ok, msg = solve_adaptive(
