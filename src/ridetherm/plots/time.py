@@ -18,6 +18,23 @@ def _axes(ax: Axes | None, figsize=(8.0, 3.5)) -> tuple[Figure, Axes]:
     return ax.get_figure(), ax
 
 
+def _envelope(t: np.ndarray, y: np.ndarray, bins: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+    """Min/max of ``y`` in ``bins`` equal slices of the record, interleaved for ``plot``.
+
+    A figure is a few hundred pixels wide: drawing the minimum and maximum of each slice
+    shows every peak the full record would show, at a fraction of the drawing time.
+    """
+    if t.size <= 2 * bins:
+        return t, y
+    edges = np.linspace(0, t.size, bins + 1).astype(int)
+    lo = np.minimum.reduceat(y, edges[:-1])
+    hi = np.maximum.reduceat(y, edges[:-1])
+    tt = np.repeat(0.5 * (t[edges[:-1]] + t[edges[1:] - 1]), 2)
+    yy = np.empty(2 * bins)
+    yy[0::2], yy[1::2] = lo, hi
+    return tt, yy
+
+
 def _histories(result: BatchResult) -> np.ndarray:
     if result.power is None:
         raise ValueError("the result holds no time histories; simulate with store=True")
@@ -58,7 +75,7 @@ def plot_power(
     if t_range is not None:
         sel = (t >= t_range[0]) & (t <= t_range[1])
     name = result.element_names[i]
-    ax.plot(t[sel], p[run, sel, i], lw=0.6,
+    ax.plot(*_envelope(t[sel], p[run, sel, i]), lw=0.6,
             label=label or f"{name}: RMS {result.rms[run, i]:.4g} W")  # fmt: skip
     ax.set_xlabel("Time t [s]")
     ax.set_ylabel(f"Thermal power P ({name}) [W]")
