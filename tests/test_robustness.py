@@ -363,3 +363,18 @@ def test_batch_marks_only_the_failed_run_and_keeps_the_rest():
     assert np.array_equal(both.rms[1], alone.rms[0])
     assert np.array_equal(both.power[1], alone.power[0])
     assert 0 < both.fail_time[0] < sv.duration
+
+
+def test_batch_commands_precheck_and_unsafe(tmp_path, monkeypatch, capsys):
+    scen = tmp_path / "coarse.toml"
+    scen.write_text("[road]\nf_max = 45.0\n[solver]\ndt = 0.01\nsteps = 100\n")
+    for args in (["montecarlo", scen, "--runs", "4"],
+                 ["sweep", scen, "--vary", "vehicle.x9=1000:7000:3"]):  # fmt: skip
+        code, _, err = run_cli([*args, "--out", tmp_path / args[0]], monkeypatch, capsys)
+        assert code == 2 and "solver.dt" in err and "--unsafe" in err, err
+        assert len(err.strip().splitlines()) == 1
+        code, _, err = run_cli([*args, "--out", tmp_path / args[0], "--unsafe", "--no-plots"],
+                               monkeypatch, capsys)  # fmt: skip
+        assert "--unsafe" in err  # the warning says the run may diverge
+    code, _, err = run_cli(["sweep", scen, "--vary", "vehicle.m1=-1:2:3"], monkeypatch, capsys)
+    assert code == 2 and "vehicle.m1" in err and "greater than or equal to 0.001" in err

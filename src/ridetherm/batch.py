@@ -53,6 +53,7 @@ from .integrate import (
 from .presets import TABLE3
 from .scenario import Scenario, build, parse_scenario
 from .simulate import BatchResult, Case, Solver, simulate
+from .stability import precheck
 
 __all__ = [
     "MONTECARLO_COLUMNS",
@@ -475,6 +476,7 @@ class MonteCarloResult:
     success: np.ndarray
     messages: tuple[str, ...]
     reference: dict[str, np.ndarray]
+    warnings: tuple[str, ...] = ()
 
     @property
     def runs(self) -> int:
@@ -558,6 +560,7 @@ def monte_carlo(
     *,
     seed: int | None = None,
     progress: Progress | None = None,
+    unsafe: bool = False,
 ) -> MonteCarloResult:
     """Summaries of ``runs`` road realisations: independent, reproducible phase streams.
 
@@ -572,10 +575,14 @@ def monte_carlo(
         ``numpy.random.SeedSequence(seed).spawn(runs)[i]``.
     progress : callable, optional
         ``progress(done_runs, total_runs)``.
+    unsafe : bool
+        Run even if the stability pre-check refuses the step. One pre-check covers every
+        realisation: the phases change neither the linearisation nor the response bound.
     """
     if not (isinstance(runs, int | np.integer) and runs >= 2):
         raise InputError("--runs", runs, "an integer >= 2")
     case, solver = build(s)
+    check = precheck(case, solver, unsafe=unsafe)
     root = int(s.road.seed if seed is None else seed)
     if root < 0:
         raise InputError("--seed", root, "an integer >= 0")
@@ -601,6 +608,7 @@ def monte_carlo(
         success=res.success,
         messages=res.messages,
         reference={"rms": ref.rms[0], "mean": ref.mean[0], "energy": ref.energy[0]},
+        warnings=tuple(check.warnings),
     )
 
 
@@ -710,6 +718,7 @@ class SweepResult:
     done: np.ndarray
     messages: np.ndarray
     complete: bool
+    warnings: tuple[str, ...] = ()
     extra: dict = field(default_factory=dict)
 
 
@@ -756,12 +765,39 @@ def _with(s: Scenario, updates: dict[str, Any]) -> Scenario:
     return rec(s, {tuple(k.split(".")): v for k, v in updates.items()})
 
 
+def _precheck_corners(cases, shape, names, grids, solver, unsafe) -> tuple[str, ...]:
+    """Stability pre-check at the corners and the centre of the grid (not at every point).
+
+    A pre-check costs milliseconds, a grid may hold 10⁴ points: the corners hold the extreme
+    combinations of the varied values, where the fastest modes and the largest responses
+    are expected (an assumption, not a guarantee — the kernel's divergence detection still
+    marks any run that fails).
+    """
+    corners = {tuple(c) for c in np.ndindex(*(2,) * len(shape))}
+    points = {tuple(0 if c == 0 else n - 1 for c, n in zip(cor, shape, strict=True))
+              for cor in corners} | {tuple(n // 2 for n in shape)}  # fmt: skip
+    seen: dict[str, list[str]] = {}
+    for idx in sorted(points):
+        where = ", ".join(f"{n} = {g[i]:g}" for n, g, i in zip(names, grids, idx, strict=True))
+        try:
+            rep = precheck(cases[int(np.ravel_multi_index(idx, shape))], solver, unsafe=unsafe)
+        except InputError as e:
+            raise InputError(f"solver.dt (at {where})", e.value, e.allowed, e.fix) from None
+        for w in rep.warnings:
+            seen.setdefault(w, []).append(where)
+    warnings = [
+        w if len(at) == len(points) else f"{w} (at {'; '.join(at)})" for w, at in seen.items()
+    ]
+    return tuple(warnings)
+
+
 def sweep(
     s: Scenario,
     vary: Sequence[tuple[str, Sequence[float] | np.ndarray]],
     *,
     progress: Progress | None = None,
     group: int | None = None,
+    unsafe: bool = False,
 ) -> SweepResult:
     """Run a scenario over a grid of one or two numeric fields (summaries only).
 
@@ -774,6 +810,8 @@ def sweep(
         scenario schema. Fields of ``solver`` and ``analysis`` cannot be varied.
     progress : callable, optional
         ``progress(done_runs, total_runs)``.
+    unsafe : bool
+        Run even if the stability pre-check refuses the step at a corner of the grid.
 
     Returns
     -------
@@ -814,6 +852,7 @@ def sweep(
         case = Case(built["chain"], built["road"], built["force"])
         case.check_grid(solver)
         cases.append(case)
+    warnings = _precheck_corners(cases, shape, names, grids, solver, unsafe)
 
     B = len(cases)
     n = base_case.chain.n
@@ -838,6 +877,7 @@ def sweep(
             done=done.reshape(shape),
             messages=messages.reshape(shape).astype(str),
             complete=complete,
+            warnings=warnings,
         )
 
     try:

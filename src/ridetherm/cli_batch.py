@@ -37,6 +37,13 @@ def _progress(total_runs: int, label: str, *, min_runs: int = 200):
     return cb, prog.stop
 
 
+def _print_warnings(warnings) -> None:
+    from .cli import err_console
+
+    for w in warnings:
+        err_console.print(f"[yellow]ridetherm: warning:[/yellow] {w}")
+
+
 def _write_scenario(outdir: Path, s) -> None:
     from .output import write_atomic
     from .scenario import dump_scenario
@@ -63,6 +70,9 @@ def montecarlo(
         bool, typer.Option("--overwrite", help="Replace earlier results in --out (atomically).")
     ] = False,
     plots: Annotated[bool, typer.Option(help="Write montecarlo.png (histograms).")] = True,
+    unsafe: Annotated[
+        bool, typer.Option("--unsafe", help="Run even if the stability pre-check refuses the step.")
+    ] = False,
 ) -> None:
     """How much one road realisation tells: the spread over N random road phase sets.
 
@@ -83,9 +93,10 @@ def montecarlo(
     outdir = prepare_out(out, "montecarlo", overwrite=overwrite, guard=("montecarlo.csv",))
     cb, stop = _progress(runs, "realisations")
     try:
-        mc = monte_carlo(s, runs, seed=seed, progress=cb)
+        mc = monte_carlo(s, runs, seed=seed, progress=cb, unsafe=unsafe)
     finally:
         stop()
+    _print_warnings(mc.warnings)
     n_ok = int(mc.success.sum())
     if n_ok < 2:
         b = int(np.flatnonzero(~mc.success)[0])
@@ -156,6 +167,9 @@ def sweep(
         bool, typer.Option("--overwrite", help="Replace earlier results in --out (atomically).")
     ] = False,
     plots: Annotated[bool, typer.Option(help="Write sweep.png.")] = True,
+    unsafe: Annotated[
+        bool, typer.Option("--unsafe", help="Run even if the stability pre-check refuses the step.")
+    ] = False,
 ) -> None:
     """How the heat moves as the design moves: one or two fields over a grid.
 
@@ -180,7 +194,7 @@ def sweep(
     total = int(np.prod([len(g) for _, g in grids]))
     cb, stop = _progress(total, "runs", min_runs=100)
     try:
-        r = run_sweep(s, grids, progress=cb)
+        r = run_sweep(s, grids, progress=cb, unsafe=unsafe)
     except KeyboardInterrupt as e:
         stop()
         partial = getattr(e, "partial", None)
@@ -195,6 +209,7 @@ def sweep(
         raise SystemExit(130) from None
     finally:
         stop()
+    _print_warnings(r.warnings)
     if not r.success.any():
         raise SimulationError(f"every run of the sweep failed; first: {r.messages.flat[0]}")
     _write_sweep(outdir, r, sweep_dataset(r))

@@ -435,6 +435,8 @@ def _input_error(e: ValidationError, prefix: str = "") -> InputError:
         )
     if " is not allowed: must be " in msg:  # our InputError re-raised inside a validator
         return InputError(field, err.get("input"), msg.split(" is not allowed: must be ", 1)[1])
+    # pydantic says "Input should be greater than 0": keep what it should be
+    msg = msg.removeprefix("Input should be ").removeprefix("input should be ")
     return InputError(field, err.get("input"), msg[0].lower() + msg[1:] if msg else "valid")
 
 
