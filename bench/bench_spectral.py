@@ -4,7 +4,8 @@ The signals are those of the paper's ICE run (20 000 steps at dt = 1 ms, 83 road
 two inputs (engine force F_in, road q0) and three outputs (dissipated power of tyre,
 suspension, mount), 20 001 samples at 1 kHz, Welch nperseg=2048, noverlap=1024 — the
 scenario's analysis defaults. ``--synthetic`` uses synthetic signals of the same shape.
-Baseline, measured in the same run: scipy.signal.coherence called pair by pair for the 2×3 input–output pairs and the input–input pair. The baseline gives
+Baseline, measured in the same run: scipy.signal.coherence called pair by pair for the 2×3
+input–output pairs and the input–input pair. The baseline gives
 only ordinary coherence; coherence_analysis also gives partial and multiple coherence.
 
 Run: ``python bench/bench_spectral.py`` (with ridetherm importable). Target: ≤ 50 ms.

@@ -110,7 +110,7 @@ def test_quarter_car_and_long_chains_go_through_the_right_kernels():
 
 def test_failed_runs_are_marked_and_the_others_kept():
     s = _short(paper_scenario("ice"), max_deflection=0.05)
-    r = sweep(s, [("road.A0", [2e-3, 5.0, 4e-3])])
+    r = sweep(s, [("road.A0", [2e-3, 5.0, 4e-3])], unsafe=True)  # the pre-check would refuse
     assert r.success.tolist() == [True, False, True]
     assert "diverged" in r.messages[1] and "'tyre'" in r.messages[1]
     assert np.all(np.isnan(r.rms[1])) and np.all(np.isfinite(r.rms[[0, 2]]))
@@ -248,7 +248,7 @@ def test_cli_sweep_interrupted_saves_the_finished_runs_and_exits_130(tmp_path, m
 
     real = batch.sweep
 
-    def interrupted(s, vary, progress=None, group=None):
+    def interrupted(s, vary, progress=None, group=None, unsafe=False):
         def stop(done, total):
             if done < total:
                 raise KeyboardInterrupt
