@@ -68,7 +68,7 @@ def _root(
 
 
 def _fmt(x: float) -> str:
-    return f"{x:.4g}" if abs(x) < 1e5 else f"{x:.4e}"
+    return f"{x:.4g}"
 
 
 def _print_assumptions(scenarios) -> None:
