@@ -3,8 +3,8 @@ step per run, the FLOP bound of this CPU, single-run latency and peak memory.
 
 Run apart from the tests::
 
-    /work/venv/bin/python bench/bench_batch.py            # full (≈2 min)
-    /work/venv/bin/python bench/bench_batch.py --quick    # B up to 1000
+    python bench/bench_batch.py            # full (≈2 min)
+    python bench/bench_batch.py --quick    # B up to 1000
 
 Paper-length runs: dt = 1 ms, 20 000 steps, 83 road harmonics (the paper ICE preset). The
 slow baselines are timed on a shorter record and scaled by the step count (their cost is
