@@ -10,21 +10,12 @@ from pathlib import Path
 
 import pytest
 
+from clihelp import run_cli
 from ridetherm import cli
 from ridetherm.presets import TABLE3
 from ridetherm.scenario import load_scenario, paper_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def run_cli(args, monkeypatch, capsys):
-    monkeypatch.setattr(sys, "argv", ["ridetherm", *map(str, args)])
-    cli._STATE["debug"] = False
-    with pytest.raises(SystemExit) as e:
-        cli.main()
-        raise SystemExit(0)
-    cap = capsys.readouterr()
-    return e.value.code or 0, cap.out, cap.err
 
 
 @pytest.fixture(scope="module")

@@ -9,13 +9,13 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
 
-from ridetherm import __version__, cli, cli_report
+from clihelp import run_cli, run_main
+from ridetherm import __version__
 from ridetherm.errors import InputError
 from ridetherm.report import (
     build_report,
@@ -30,38 +30,12 @@ ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium", path="/usr/bin")
 
 
-def _ensure_registered() -> None:
-    names = {
-        c.name or (c.callback.__name__ if c.callback else "") for c in cli.app.registered_commands
-    }
-    if "report" not in names:
-        cli_report.register(cli.app)
-
-
-def run_cli(args, monkeypatch, capsys):
-    _ensure_registered()
-    monkeypatch.setattr(sys, "argv", ["ridetherm", *map(str, args)])
-    cli._STATE["debug"] = False
-    with pytest.raises(SystemExit) as e:
-        cli.main()
-        raise SystemExit(0)
-    cap = capsys.readouterr()
-    return e.value.code or 0, cap.out, cap.err
-
-
 @pytest.fixture(scope="module")
 def paper_report(tmp_path_factory):
-    """`ridetherm paper --out DIR --no-plots`, then `ridetherm report DIR`."""
-    _ensure_registered()
+    """`ridetherm paper --out DIR --no-plots --no-report`, then `ridetherm report DIR`."""
     out = tmp_path_factory.mktemp("paper")
-    mp = pytest.MonkeyPatch()
-    for args in (["paper", "--out", str(out), "--no-plots", "--no-report"], ["report", str(out)]):
-        mp.setattr(sys, "argv", ["ridetherm", *args])
-        with pytest.raises(SystemExit) as e:
-            cli.main()
-            raise SystemExit(0)
-        assert (e.value.code or 0) == 0, args
-    mp.undo()
+    for args in (["paper", "--out", out, "--no-plots", "--no-report"], ["report", out]):
+        assert run_main(args) == 0, args
     path = out / "report.html"
     return out, path, path.read_text(encoding="utf-8")
 

@@ -14,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from clihelp import run_cli
 from ridetherm import cli
 from ridetherm.errors import InputError
 from ridetherm.output import write_atomic
@@ -23,16 +24,6 @@ from ridetherm.stability import precheck
 
 ROOT = Path(__file__).resolve().parents[1]
 FUZZ = int(os.environ.get("RIDETHERM_FUZZ_EXAMPLES", "150"))  # raise for a deeper search
-
-
-def run_cli(args, monkeypatch, capsys):
-    monkeypatch.setattr(sys, "argv", ["ridetherm", *map(str, args)])
-    cli._STATE["debug"] = False
-    with pytest.raises(SystemExit) as e:
-        cli.main()
-        raise SystemExit(0)
-    cap = capsys.readouterr()
-    return e.value.code or 0, cap.out, cap.err
 
 
 CHAIN2 = """[vehicle]

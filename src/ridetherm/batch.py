@@ -43,7 +43,6 @@ from .errors import InputError
 from .excitation.harmonic import HarmonicSeries
 from .excitation.road import random_phases
 from .integrate import (
-    STATUS_NONFINITE,
     STATUS_OK,
     KernelState,
     mechanical_energy,
@@ -52,7 +51,7 @@ from .integrate import (
 )
 from .presets import TABLE3
 from .scenario import Scenario, build, parse_scenario
-from .simulate import BatchResult, Case, Solver, simulate
+from .simulate import BatchResult, Case, Solver, _messages, simulate
 from .stability import precheck
 
 __all__ = [
@@ -245,31 +244,6 @@ def _blocked_sample(series: HarmonicSeries, t0: float, hh: float, m: int):
 def _shared(series: Sequence[HarmonicSeries]) -> bool:
     first = series[0]
     return all(s is first for s in series)
-
-
-def _messages(
-    state: KernelState, names, solver: Solver, offset: int
-) -> tuple[list[str], np.ndarray]:
-    messages, B = [], state.status.shape[0]
-    fail_time = np.full(B, np.nan)
-    for b in range(B):
-        if state.status[b] == STATUS_OK:
-            messages.append("ok")
-            continue
-        ft = state.fail_step[b] * solver.dt
-        fail_time[b] = ft
-        el = names[state.fail_element[b]]
-        what = (
-            "its state became non-finite"
-            if state.status[b] == STATUS_NONFINITE
-            else f"|D| > {solver.max_deflection:g} m or |Ḋ| > {solver.max_rate:g} m/s"
-        )
-        messages.append(
-            f"run {offset + b} diverged at t = {ft:.6g} s in element '{el}': {what}; "
-            f"reduce solver.dt (now {solver.dt:g} s) or raise solver.substeps (now "
-            f"{solver.substeps})"
-        )
-    return messages, fail_time
 
 
 def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:

@@ -103,6 +103,11 @@ class _Model(BaseModel):
 # --- vehicle ------------------------------------------------------------------------------------
 
 
+def _T2d(name: str, unit: str, desc: str) -> Any:
+    """A damper coefficient of Table 2: never negative (eq. 9 must not generate energy)."""
+    return Q(unit, TABLE2[name].value, "paper Table 2", desc, ge=0, le=DAMPER_MAX)
+
+
 def _T2(name: str, typ_unit: str, desc: str) -> Any:
     return Q(typ_unit, TABLE2[name].value, "paper Table 2", desc, ge=-SPRING_MAX, le=SPRING_MAX)
 
@@ -127,26 +132,11 @@ class PaperVehicle(_Model):
     x5: NperM3 = _T2("x5", "N/m³", "suspension stiffness, cubic")
     x6: NperM = _T2("x6", "N/m", "mount stiffness, linear")
     x7: NperM3 = _T2("x7", "N/m³", "mount stiffness, cubic")
-    x8: NsPerM = Field(
-        TABLE2["x8"].value, ge=0, le=DAMPER_MAX, description="tyre damping, linear",
-        json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
-    )  # fmt: skip
-    x9: NsPerM = Field(
-        TABLE2["x9"].value, ge=0, le=DAMPER_MAX, description="suspension damping, linear",
-        json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
-    )  # fmt: skip
-    x10: Ns2PerM2 = Field(
-        TABLE2["x10"].value, ge=0, le=DAMPER_MAX, description="suspension damping, quadratic-sign",
-        json_schema_extra={"unit": "N s²/m²", "source": "paper Table 2"},
-    )  # fmt: skip
-    x11: NsPerM = Field(
-        TABLE2["x11"].value, ge=0, le=DAMPER_MAX, description="mount damping, linear",
-        json_schema_extra={"unit": "N s/m", "source": "paper Table 2"},
-    )  # fmt: skip
-    x12: Ns2PerM2 = Field(
-        TABLE2["x12"].value, ge=0, le=DAMPER_MAX, description="mount damping, quadratic-sign",
-        json_schema_extra={"unit": "N s²/m²", "source": "paper Table 2"},
-    )  # fmt: skip
+    x8: NsPerM = _T2d("x8", "N s/m", "tyre damping, linear")
+    x9: NsPerM = _T2d("x9", "N s/m", "suspension damping, linear")
+    x10: Ns2PerM2 = _T2d("x10", "N s²/m²", "suspension damping, quadratic-sign")
+    x11: NsPerM = _T2d("x11", "N s/m", "mount damping, linear")
+    x12: Ns2PerM2 = _T2d("x12", "N s²/m²", "mount damping, quadratic-sign")
     force_law: Literal["corrected", "as-printed"] = Field(
         "corrected",
         description="eq. 2 as corrected by Table 2's units, or as printed",

@@ -184,8 +184,11 @@ class BatchResult:
             raise SimulationError(self.messages[b])
 
 
-def _messages(state: KernelState, names: tuple[str, ...], solver: Solver):
-    """Why and when each run stopped (``"ok"`` for successful runs) and the failure times."""
+def _messages(state: KernelState, names: tuple[str, ...], solver: Solver, offset: int = 0):
+    """Why and when each run stopped (``"ok"`` for successful runs) and the failure times.
+
+    ``offset`` is added to the run numbers in the messages (runs of a larger batch).
+    """
     B = state.status.shape[0]
     messages: list[str] = []
     fail_time = np.full(B, np.nan)
@@ -203,7 +206,7 @@ def _messages(state: KernelState, names: tuple[str, ...], solver: Solver):
             else f"|D| > {solver.max_deflection:g} m or |Ḋ| > {solver.max_rate:g} m/s"
         )
         messages.append(
-            f"run {b} diverged at t = {ft:.6g} s in element '{el}': {what}; "
+            f"run {offset + b} diverged at t = {ft:.6g} s in element '{el}': {what}; "
             f"reduce solver.dt (now {dt:g} s) or raise solver.substeps (now {k})"
         )
     return messages, fail_time

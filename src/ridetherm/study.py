@@ -14,6 +14,7 @@ from .scenario import Scenario, analysis_settings, build, paper_scenario
 from .simulate import BatchResult, Case, Solver, simulate
 from .spectral import CoherenceResult, coherence_analysis
 from .stability import PrecheckReport, precheck
+from .thermal import summary_rows
 
 __all__ = [
     "Study",
@@ -125,25 +126,17 @@ def paper_study(**kw) -> Study:
 
 
 def paper_table3(study: Study) -> list[dict[str, object]]:
-    """Our RMS beside the paper's Table 3, with ratios, one row per powertrain and element."""
-    rows = []
-    r = study.result
-    for b, label in enumerate(study.labels):
-        for i, el in enumerate(r.element_names):
-            paper = TABLE3.get(label, {}).get(el)
-            ok = bool(r.success[b])
-            rows.append(
-                {
-                    "powertrain": label,
-                    "element": el,
-                    "rms_W": float(r.rms[b, i]) if ok else "",
-                    "mean_W": float(r.mean[b, i]) if ok else "",
-                    "energy_J": float(r.energy[b, i]) if ok else "",
-                    "paper_rms_W": paper if paper is not None else "",
-                    "ratio_to_paper": float(r.rms[b, i] / paper) if ok and paper else "",
-                    "status": "ok" if ok else r.messages[b],
-                }
-            )
+    """Our RMS beside the paper's Table 3, with ratios, one row per powertrain and element.
+
+    The rows of :func:`ridetherm.thermal.summary_rows` plus ``paper_rms_W`` and
+    ``ratio_to_paper`` (empty where the paper has no value or the run failed).
+    """
+    rows = summary_rows(study.result, study.labels)
+    for row in rows:
+        paper = TABLE3.get(str(row["powertrain"]), {}).get(str(row["element"]))
+        ok = row["status"] == "ok"
+        row["paper_rms_W"] = paper if paper is not None else ""
+        row["ratio_to_paper"] = float(row["rms_W"]) / paper if ok and paper else ""
     return rows
 
 
