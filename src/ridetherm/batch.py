@@ -45,13 +45,12 @@ from .excitation.road import random_phases
 from .integrate import (
     STATUS_OK,
     KernelState,
-    mechanical_energy,
     pack_lanes,
     rk4_lanes,
 )
 from .presets import TABLE3
 from .scenario import Scenario, build, parse_scenario
-from .simulate import BatchResult, Case, Solver, _messages, simulate
+from .simulate import BatchResult, Case, Solver, simulate, summarise
 from .stability import precheck
 
 __all__ = [
@@ -312,34 +311,7 @@ def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
         if np.all(state.status != STATUS_OK):
             break
 
-    ok = state.status == STATUS_OK
-    names = cases[0].chain.element_names
-    messages, fail_time = _messages(state, names, solver, offset)
-    nan = np.where(ok, 1.0, np.nan)
-    rms = np.sqrt(state.sum_p2[:, :n] / (N + 1)) * nan[:, None]
-    energy = state.acc[:, 1 : 1 + n] * nan[:, None]
-    work_in = state.acc[:, 0] * nan
-    zeros = np.zeros((B, n))
-    mech_start = mechanical_energy(zeros, zeros, q0_start, masses, spring)
-    mech_end = (
-        mechanical_energy(state.y[:, :n], state.y[:, 3 : 3 + n], q0_end, masses, spring) * nan
-    )
-    return BatchResult(
-        t=solver.time(),
-        element_names=names,
-        mass_names=cases[0].chain.mass_names,
-        rms=rms,
-        energy=energy,
-        mean=energy / solver.duration,
-        work_in=work_in,
-        mech_start=mech_start,
-        mech_end=mech_end,
-        residual=work_in - energy.sum(axis=1) - (mech_end - mech_start),
-        success=ok,
-        messages=tuple(messages),
-        fail_time=fail_time,
-        fail_element=state.fail_element.copy(),
-    )
+    return summarise(cases, solver, state, masses, spring, q0_start, q0_end, offset=offset)
 
 
 def _iter_groups(

@@ -318,37 +318,53 @@ def simulate(
         if np.all(state.status != STATUS_OK):
             break
 
-    ok = state.status == STATUS_OK
-
-    # failed runs may hold huge or non-finite states: their statistics become NaN (masked by
-    # `success`), so overflow there is expected and silenced; successful runs stay within
-    # the solver's bounds and cannot overflow
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _finish(cases, uniq, index, state, solver, masses, spring, q0_start, ok,
-                       (q_s, v_s, p_s, ex_s) if store else None)  # fmt: skip
-
-
-def _finish(cases, uniq, index, state, solver, masses, spring, q0_start, ok, stored):
-    B, n = masses.shape
-    N, dt, h = solver.steps, solver.dt, solver.h
-    nan = np.where(ok, 1.0, np.nan)
-    rms = np.sqrt(state.sum_p2 / (N + 1)) * nan[:, None]
-    energy = state.acc[:, 1:] * nan[:, None]
-    work_in = state.acc[:, 0] * nan
-    # mechanical energy at start and end, from the states and the road there
     ex_end = np.array([u.road.sample(N * dt, h, 1)[0][0] for u in uniq])[index]
-    mech_start = mechanical_energy(np.zeros((B, n)), np.zeros((B, n)), q0_start, masses, spring)
-    mech_end = mechanical_energy(state.y[:, :n], state.y[:, n:], ex_end, masses, spring) * nan
-    residual = work_in - energy.sum(axis=1) - (mech_end - mech_start)
-
     hist = {}
-    if stored is not None:
-        q_s, v_s, p_s, ex_s = stored
+    if store:
         hist = dict(
             q=q_s, v=v_s, power=p_s, q0=ex_s[0][index], q0_dot=ex_s[1][index],
             f_in=ex_s[2][index],
         )  # fmt: skip
-    messages, fail_time = _messages(state, cases[0].chain.element_names, solver)
+    return summarise(cases, solver, state, masses, spring, q0_start, ex_end, hist=hist)
+
+
+def summarise(
+    cases: Sequence[Case],
+    solver: Solver,
+    state: KernelState,
+    masses: np.ndarray,
+    spring: np.ndarray,
+    q0_start: np.ndarray,
+    q0_end: np.ndarray,
+    *,
+    offset: int = 0,
+    hist: dict | None = None,
+) -> BatchResult:
+    """The results of a finished batch from the kernel's carry-over state.
+
+    Shared by :func:`simulate` and the batch engine (:mod:`ridetherm.batch`). ``state.y`` holds
+    positions then velocities (its first ``n`` columns of each half are used), ``q0_start`` and
+    ``q0_end`` [m] are the road under each run at the start and the end (for the spring
+    energy of the tyre), ``offset`` numbers the runs in failure messages.
+    """
+    B, n = masses.shape
+    ny = state.y.shape[1] // 2
+    ok = state.status == STATUS_OK
+    # failed runs may hold huge or non-finite states: their statistics become NaN (masked by
+    # `success`), so overflow there is expected and silenced; successful runs stay within
+    # the solver's bounds and cannot overflow
+    with np.errstate(over="ignore", invalid="ignore"):
+        nan = np.where(ok, 1.0, np.nan)
+        rms = np.sqrt(state.sum_p2[:, :n] / (solver.steps + 1)) * nan[:, None]
+        energy = state.acc[:, 1 : 1 + n] * nan[:, None]
+        work_in = state.acc[:, 0] * nan
+        zeros = np.zeros((B, n))
+        mech_start = mechanical_energy(zeros, zeros, q0_start, masses, spring)
+        mech_end = nan * mechanical_energy(
+            state.y[:, :n], state.y[:, ny : ny + n], q0_end, masses, spring
+        )
+        residual = work_in - energy.sum(axis=1) - (mech_end - mech_start)
+    messages, fail_time = _messages(state, cases[0].chain.element_names, solver, offset)
     return BatchResult(
         t=solver.time(),
         element_names=cases[0].chain.element_names,
@@ -364,5 +380,5 @@ def _finish(cases, uniq, index, state, solver, masses, spring, q0_start, ok, sto
         messages=tuple(messages),
         fail_time=fail_time,
         fail_element=state.fail_element.copy(),
-        **hist,
+        **(hist or {}),
     )
