@@ -164,3 +164,14 @@ def test_help_is_useful(monkeypatch, capsys):
     assert code == 0 and "paper" in out and "run" in out
     code, out, _ = run_cli(["run", "--help"], monkeypatch, capsys)
     assert code == 0 and "--out" in out and "--overwrite" in out
+
+
+def test_no_command_overwrites_another_commands_results(paper_out, monkeypatch, capsys):
+    """`run` into a folder of `paper` results would replace its inputs.csv and figures."""
+    before = {p.name: p.read_bytes() for p in paper_out.iterdir()}
+    scen = ROOT / "scenarios" / "paper-ice.toml"
+    for args in (["run", scen], ["coherence", scen], ["montecarlo", scen, "--runs", "2"],
+                 ["sweep", scen, "--vary", "vehicle.x9=7000"]):  # fmt: skip
+        code, _, err = run_cli([*args, "--out", paper_out], monkeypatch, capsys)
+        assert code == 2 and "--overwrite" in err, (args, err)
+    assert {p.name: p.read_bytes() for p in paper_out.iterdir()} == before

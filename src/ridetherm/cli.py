@@ -218,9 +218,7 @@ def paper(
     from .output import prepare_out, write_csv
     from .study import paper_claims, paper_study, paper_table3, step_check
 
-    outdir = prepare_out(
-        out, "paper", overwrite=overwrite, guard=("table3.csv", "coherence.csv", "report.html")
-    )
+    outdir = prepare_out(out, "paper", overwrite=overwrite)
     study = paper_study(unsafe=unsafe)
     _warn(study)
     study.result.raise_on_failure()
@@ -299,7 +297,7 @@ def run(
     from .thermal import SUMMARY_COLUMNS, summary_rows
 
     s = load_scenario(scenario)
-    outdir = prepare_out(out, "run", overwrite=overwrite, guard=("summary.csv",))
+    outdir = prepare_out(out, "run", overwrite=overwrite)
     study = run_scenarios(
         [s], progress=_progress_for(s.solver.steps * s.solver.substeps), unsafe=unsafe
     )
@@ -358,7 +356,7 @@ def coherence_cmd(
 
     s = load_scenario(scenario)
     analysis_settings(s)  # refuse bad Welch settings before the run
-    outdir = prepare_out(out, "coherence", overwrite=overwrite, guard=("coherence.csv",))
+    outdir = prepare_out(out, "coherence", overwrite=overwrite)
     study = run_scenarios([s], unsafe=unsafe)
     _warn(study)
     study.result.raise_on_failure()

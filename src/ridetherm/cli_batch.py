@@ -90,7 +90,7 @@ def montecarlo(
     from .scenario import load_scenario
 
     s = load_scenario(scenario)
-    outdir = prepare_out(out, "montecarlo", overwrite=overwrite, guard=("montecarlo.csv",))
+    outdir = prepare_out(out, "montecarlo", overwrite=overwrite)
     cb, stop = _progress(runs, "realisations")
     try:
         mc = monte_carlo(s, runs, seed=seed, progress=cb, unsafe=unsafe)
@@ -190,7 +190,7 @@ def sweep(
     if not 1 <= len(vary) <= 2:
         raise InputError("--vary", len(vary), "given once or twice")
     grids = [parse_vary(v) for v in vary]
-    outdir = prepare_out(out, "sweep", overwrite=overwrite, guard=("sweep.nc",))
+    outdir = prepare_out(out, "sweep", overwrite=overwrite)
     total = int(np.prod([len(g) for _, g in grids]))
     cb, stop = _progress(total, "runs", min_runs=100)
     try:

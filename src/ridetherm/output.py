@@ -18,12 +18,13 @@ __all__ = ["DEFAULT_ROOT", "prepare_out", "write_atomic", "write_csv"]
 DEFAULT_ROOT = Path("ridetherm-out")
 
 
-def prepare_out(out: Path | None, command: str, *, overwrite: bool, guard: Sequence[str]) -> Path:
+def prepare_out(out: Path | None, command: str, *, overwrite: bool) -> Path:
     """The folder a command writes to, created if needed.
 
     Without ``out`` a new folder ``./ridetherm-out/<command>-<YYYYmmdd-HHMMSS>[-k]`` is made, so
-    repeated runs never collide. An explicit ``out`` that already holds any of the files in
-    ``guard`` is refused unless ``overwrite``.
+    repeated runs never collide. An explicit ``out`` must be new or empty: a folder that
+    already holds anything is refused unless ``overwrite`` (a command writes several files,
+    and none of a user's earlier results may be replaced without being asked).
     """
     if out is None:
         stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -40,13 +41,13 @@ def prepare_out(out: Path | None, command: str, *, overwrite: bool, guard: Seque
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "a folder (it is a file)", "name a folder")
     if out.exists() and not overwrite:
-        taken = [g for g in guard if (out / g).exists()]
+        taken = sorted(p.name for p in out.iterdir())
         if taken:
             raise InputError(
                 "--out",
                 str(out),
-                f"a folder without earlier results (it holds {taken[0]})",
-                "pass --overwrite to replace them, or name another folder",
+                f"a new or empty folder (it holds {len(taken)} entries, e.g. {taken[0]})",
+                "pass --overwrite to replace what the command writes, or name another folder",
             )
     out.mkdir(parents=True, exist_ok=True)
     return out
