@@ -175,3 +175,29 @@ def test_no_command_overwrites_another_commands_results(paper_out, monkeypatch, 
         code, _, err = run_cli([*args, "--out", paper_out], monkeypatch, capsys)
         assert code == 2 and "--overwrite" in err, (args, err)
     assert {p.name: p.read_bytes() for p in paper_out.iterdir()} == before
+
+
+def test_coherence_csv_columns_and_command(paper_out, tmp_path, monkeypatch, capsys):
+    rows = read_csv(paper_out / "coherence.csv")
+    cols = {"powertrain", "kind", "input", "output", "frequency_Hz", "coherence", "n_averages"}
+    assert cols <= set(rows[0])
+    assert {r["kind"] for r in rows} == {"ordinary", "partial", "multiple"}
+    assert {r["powertrain"] for r in rows} == {"ice", "em"}
+    f = [float(r["frequency_Hz"]) for r in rows]
+    assert 0.05 <= min(f) and max(f) <= 500.0
+    assert all(0.0 <= float(r["coherence"]) <= 1.0 for r in rows)
+    scen = tmp_path / "s.toml"
+    scen.write_text(
+        '[powertrain]\nkind = "em"\n[solver]\nsteps = 4000\n[analysis]\nnperseg = 512\n'
+    )
+    code, out, err = run_cli(["coherence", scen, "--out", tmp_path / "c"], monkeypatch, capsys)
+    assert code == 0, err
+    assert "n_d" in out and (tmp_path / "c" / "coherence.csv").exists()
+    assert (tmp_path / "c" / "partial_mount_em.png").exists()
+    code, _, err = run_cli(["coherence", ROOT / "scenarios" / "paper-ice.toml", "--out",
+                            tmp_path / "d"], monkeypatch, capsys)  # fmt: skip
+    assert code == 0, err
+    bad = tmp_path / "b.toml"
+    bad.write_text("[solver]\nsteps = 100\n")  # nperseg 2048 > 101 samples
+    code, _, err = run_cli(["coherence", bad, "--out", tmp_path / "e"], monkeypatch, capsys)
+    assert code == 2 and "analysis.nperseg" in err
