@@ -127,6 +127,14 @@ def test_bad_flags(tmp_path, monkeypatch, capsys):
     assert (taken / "summary.csv").read_text() == "precious"
 
 
+def test_range_errors_carry_unit_and_default_source(tmp_path, monkeypatch, capsys):
+    scen = tmp_path / "bad.toml"
+    scen.write_text("[vehicle]\nm1 = 0.0\n")
+    code, _, err = run_cli(["run", scen, "--out", tmp_path / "o"], monkeypatch, capsys)
+    assert code == 2
+    assert ">= 0.001 kg" in err and "the default is 80 kg (paper Table 1 (ICE))" in err
+
+
 def test_debug_shows_traceback(tmp_path, monkeypatch, capsys):
     scen = tmp_path / "bad.toml"
     scen.write_text("[vehicle]\nm1 = 0.0\n")
@@ -368,4 +376,4 @@ def test_batch_commands_precheck_and_unsafe(tmp_path, monkeypatch, capsys):
                                monkeypatch, capsys)  # fmt: skip
         assert "--unsafe" in err  # the warning says the run may diverge
     code, _, err = run_cli(["sweep", scen, "--vary", "vehicle.m1=-1:2:3"], monkeypatch, capsys)
-    assert code == 2 and "vehicle.m1" in err and "greater than or equal to 0.001" in err
+    assert code == 2 and "vehicle.m1" in err and ">= 0.001 kg" in err

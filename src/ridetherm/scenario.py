@@ -425,9 +425,59 @@ def _input_error(e: ValidationError, prefix: str = "") -> InputError:
         )
     if " is not allowed: must be " in msg:  # our InputError re-raised inside a validator
         return InputError(field, err.get("input"), msg.split(" is not allowed: must be ", 1)[1])
-    # pydantic says "Input should be greater than 0": keep what it should be
+    info = _field_info(err["loc"])
+    extra = info.json_schema_extra if info is not None else None
+    unit = str(extra.get("unit", "")) if isinstance(extra, dict) else ""
+    ops = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
+           "less_than_equal": "<="}  # fmt: skip
+    if err["type"] in ops:
+        limit = next(iter(err.get("ctx", {}).values()), "")
+        allowed = f"{ops[err['type']]} {limit:g}" if isinstance(limit, int | float) else str(limit)
+        if unit and unit not in ("-", "samples"):
+            allowed += f" {unit}"
+        fix = ""
+        if info is not None and not info.is_required():
+            default = info.get_default(call_default_factory=True)
+            src = extra.get("source", "") if isinstance(extra, dict) else ""
+            if isinstance(default, int | float) and not isinstance(default, bool):
+                fix = f"the default is {default:g}" + (f" {unit}" if unit not in ("", "-") else "")
+                fix += f" ({src})" if src else ""
+        return InputError(field, err.get("input"), allowed, fix)
+    # pydantic says "Input should be a valid number": keep what it should be
     msg = msg.removeprefix("Input should be ").removeprefix("input should be ")
+    if unit and unit not in ("-",) and "number" in msg:
+        msg += f" in {unit} (a string with a unit, e.g. '1 {unit}', is accepted)"
     return InputError(field, err.get("input"), msg[0].lower() + msg[1:] if msg else "valid")
+
+
+_KIND_MODELS: dict[str, dict[str, type[BaseModel]]] = {}
+
+
+def _field_info(loc: tuple[Any, ...]) -> Any:
+    """The pydantic FieldInfo at an error location (None where it cannot be followed)."""
+    if not _KIND_MODELS:
+        _KIND_MODELS.update(
+            vehicle={"paper": PaperVehicle, "chain": ChainVehicle},
+            road={"paper": PaperRoad, "iso8608": IsoRoad, "table": TableRoad},
+            powertrain={"ice": IcePowertrain, "em": EmPowertrain, "none": NoPowertrain},
+        )
+    model: Any = Scenario
+    info = None
+    for part in loc:
+        if isinstance(part, int) or str(part).startswith("function-"):
+            continue
+        if isinstance(model, dict):  # a union: the next part is the kind tag
+            model = model.get(str(part))
+            continue
+        if model is None or not hasattr(model, "model_fields"):
+            return info
+        info = model.model_fields.get(str(part))
+        if info is None:
+            return None
+        nxt = _KIND_MODELS.get(str(part)) if model is Scenario else None
+        ann = info.annotation
+        model = nxt if nxt is not None else (ann if isinstance(ann, type) else None)
+    return info
 
 
 def parse_scenario(data: dict[str, Any], *, source: str = "") -> Scenario:
