@@ -201,3 +201,23 @@ def test_adaptive_cross_check_agrees_with_fixed_step():
     assert adaptive["success"], adaptive["message"]
     np.testing.assert_allclose(fixed.energy[0], adaptive["energy"], rtol=1e-6)
     assert fixed.work_in[0] == pytest.approx(adaptive["work_in"], rel=1e-6)
+
+
+def test_rms_and_mean_are_those_of_the_stored_samples():
+    r = simulate(_paper_cases(), Solver(steps=2500))
+    np.testing.assert_allclose(r.rms, np.sqrt(np.mean(r.power**2, axis=1)), rtol=1e-12)
+    np.testing.assert_allclose(r.mean, np.mean(r.power, axis=1), rtol=1e-12)
+
+
+def test_mean_power_converges_to_energy_over_duration():
+    """Sampled mean and the in-step integral of P agree once the step is converged."""
+    case = _paper_cases()[0]
+    coarse = simulate(case, Solver(dt=1e-3, steps=2000), store=False)
+    fine = simulate(case, Solver(dt=1e-3, steps=2000, substeps=16), store=False)
+    T = 2.0
+    gap_coarse = np.abs(coarse.mean * T / coarse.energy - 1)
+    gap_fine = np.abs(fine.mean * T / fine.energy - 1)
+    # the suspension's in-step energy is ≈65 % high at 1 ms (SPEC §5); converged, the two
+    # estimators differ only by the 1 ms sampling of the 500 Hz road content (≈4.5 % tyre)
+    assert gap_coarse[0, 1] > 0.3
+    assert np.all(gap_fine < 0.06)

@@ -296,7 +296,8 @@ def test_million_steps_bounded_memory_and_exact_time_grid():
     t = sv.time()
     k = np.arange(sv.steps + 1)
     assert np.array_equal(t, k * 1e-3) and t[-1] == 1000.0
-    assert math.isclose(r.mean[0, 0] * sv.duration, r.energy[0, 0], rel_tol=1e-15)
+    # P >= 0, so mean <= RMS (Cauchy-Schwarz) with equality only for constant power
+    assert np.all((0 < r.mean) & (r.mean < r.rms))
 
 
 def test_stored_run_memory_is_what_is_stored_and_excitation_has_no_drift():

@@ -18,6 +18,7 @@ from rich.table import Table
 
 from . import __version__
 from .errors import InputError, RidethermError, SimulationError
+from .simulate import ratio
 
 app = typer.Typer(
     name="ridetherm",
@@ -68,7 +69,16 @@ def _root(
 
 
 def _fmt(x: float) -> str:
-    return f"{x:.4g}"
+    return f"{x:.4g}" if np.isfinite(x) else "—"
+
+
+def _pct(x: float) -> str:
+    """A relative change as a signed percentage; "—" where it is undefined."""
+    return f"{100 * x:+.2f} %" if np.isfinite(x) else "—"
+
+
+def _sci(x: float) -> str:
+    return f"{x:.2e}" if np.isfinite(x) else "—"
 
 
 def _print_assumptions(scenarios) -> None:
@@ -105,18 +115,22 @@ def _write_inputs(out: Path, scenarios) -> None:
 def _print_checks(study, check) -> None:
     r = study.result
     t = Table(title="Numerical checks (SPEC §4–5)", title_justify="left")
-    for c in ("run", "element", "ΔRMS, step halved", "Δenergy, step halved", "energy residual"):
+    for c in ("run", "element", "ΔRMS, step halved", "Δenergy, step halved",
+              "mean·T vs energy", "energy residual"):  # fmt: skip
         t.add_column(c, justify="left" if c in ("run", "element") else "right")
     d_rms, d_e = check.rms_change(), check.energy_change()
+    d_me = ratio(r.mean * study.solver.duration, r.energy) - 1.0
     for b, lab in enumerate(study.labels):
         for i, el in enumerate(r.element_names):
-            t.add_row(lab, el, f"{100 * d_rms[b, i]:+.2f} %", f"{100 * d_e[b, i]:+.2f} %",
-                      f"{r.relative_residual[b]:.2e}" if i == 0 else "")  # fmt: skip
+            t.add_row(lab, el, _pct(d_rms[b, i]), _pct(d_e[b, i]), _pct(d_me[b, i]),
+                      _sci(r.relative_residual[b]) if i == 0 else "")  # fmt: skip
     out_console.print(t)
     out_console.print(
         "[dim]Step halved: the same runs with solver.substeps × 2 (same output samples). "
-        "Energy residual: |∫(−F1 q̇0 + F_in q̇3)dt − Σ∫P dt − Δ(kinetic + spring)| / Σ∫P dt. "
-        "A large Δ means the step is not converged for that element: use substeps.[/dim]"
+        "mean·T vs energy: the mean of the sampled power times the duration against ∫P dt "
+        "integrated inside the RK4 step; they agree at a converged step. Energy residual: "
+        "|∫(−F1 q̇0 + F_in q̇3)dt − Σ∫P dt − Δ(kinetic + spring)| / Σ∫P dt. A large Δ means "
+        "the step is not converged for that element: raise solver.substeps.[/dim]"
     )
 
 
@@ -319,13 +333,14 @@ def run(
         from .study import adaptive_check
 
         fixed, ad = adaptive_check(study.cases[0], study.solver, duration=adaptive)
+        fixed.raise_on_failure()
         t = Table(title=f"Adaptive cross-check (DOP853, rtol 1e-9), first {adaptive:g} s",
                   title_justify="left")  # fmt: skip
         for c in ("element", "energy RK4 [J]", "energy DOP853 [J]", "difference"):
             t.add_column(c, justify="right" if c != "element" else "left")
         for i, el in enumerate(r.element_names):
             e0, e1 = fixed.energy[0, i], ad["energy"][i]
-            t.add_row(el, _fmt(e0), _fmt(e1), f"{100 * (e0 / e1 - 1):+.3g} %" if e1 else "—")
+            t.add_row(el, _fmt(e0), _fmt(e1), _pct(float(ratio(e0, e1)) - 1.0))
         out_console.print(t)
         if not ad["success"]:
             err_console.print(f"[yellow]ridetherm: warning:[/yellow] DOP853: {ad['message']}")

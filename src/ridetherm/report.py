@@ -31,7 +31,7 @@ from .errors import InputError
 from .figures import StudyFigure, is_paper_study, study_figures
 from .presets import TABLE3
 from .scenario import dump_scenario, sourced_fields
-from .simulate import simulate
+from .simulate import ratio, simulate
 from .study import Study, adaptive_check, coherence, paper_claims, paper_table3, step_check
 
 __all__ = [
@@ -81,7 +81,7 @@ def format_number(x: Any) -> str:
         return f"{int(x):,}"
     x = float(x)
     if not math.isfinite(x):
-        return str(x)
+        return "—"  # an undefined ratio (e.g. an element without damping)
     if x == 0.0:
         return "0"
     e = math.floor(math.log10(abs(x)))
@@ -92,7 +92,7 @@ def format_number(x: Any) -> str:
 
 
 def _pct(x: float) -> str:
-    return f"{100.0 * float(x):+.2f} %"
+    return f"{100.0 * float(x):+.2f} %" if math.isfinite(float(x)) else "—"
 
 
 def command_line(argv: Sequence[str] | None = None) -> str:
@@ -217,28 +217,28 @@ class Convergence:
     @property
     def halving(self) -> np.ndarray:
         """Relative RMS change when the step is halved, shape (B, n) [-]."""
-        return self.rms_half / self.rms - 1.0
+        return ratio(self.rms_half, self.rms) - 1.0
 
     @property
     def integration(self) -> np.ndarray:
         """Relative RMS change from a 4× finer internal step, same output samples [-]."""
-        return self.rms_sub4 / self.rms - 1.0
+        return ratio(self.rms_sub4, self.rms) - 1.0
 
     @property
     def sampling(self) -> np.ndarray:
         """Sampling bias: RMS on the 4× finer output grid over RMS on the coarse samples, minus
         one, both with the fine internal step [-]."""
-        return self.rms_fine / self.rms_sub4 - 1.0
+        return ratio(self.rms_fine, self.rms_sub4) - 1.0
 
     @property
     def total(self) -> np.ndarray:
         """RMS on the 4× finer grid over the study's RMS, minus one [-]."""
-        return self.rms_fine / self.rms - 1.0
+        return ratio(self.rms_fine, self.rms) - 1.0
 
     @property
     def adaptive_change(self) -> np.ndarray:
         """Fixed-step energy over the adaptive energy, minus one, shape (n,) [-]."""
-        return self.adaptive_fixed / self.adaptive_energy - 1.0
+        return ratio(self.adaptive_fixed, self.adaptive_energy) - 1.0
 
 
 def convergence(
@@ -272,6 +272,7 @@ def convergence(
     fixed, ad = adaptive_check(
         study.cases[adaptive_run], sv, duration=adaptive_duration, rtol=1e-7, atol=1e-10
     )
+    fixed.raise_on_failure()
     sec["adaptive cross-check"] = time.perf_counter() - t0
     return Convergence(
         rms=sc.rms[0], rms_half=sc.rms[1], rms_sub4=sc.rms[2], rms_fine=fine.rms,
@@ -384,7 +385,7 @@ def _table3_section(study: Study) -> str:
         ratio_rows = []
         for i, el in enumerate(r.element_names):
             pap = TABLE3["em"].get(el, 0.0) / TABLE3["ice"].get(el, math.nan)
-            ratio_rows.append([_e(el), format_number(float(r.rms[be, i] / r.rms[bi, i])),
+            ratio_rows.append([_e(el), format_number(float(ratio(r.rms[be, i], r.rms[bi, i]))),
                                format_number(pap)])  # fmt: skip
         out += "<h3>EM / ICE ratio per element</h3>" + _table(
             ("element", "ours [-]", "paper [-]"), ratio_rows, cls="num"

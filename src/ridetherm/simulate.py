@@ -23,7 +23,7 @@ from .integrate import (
     rk4_kernel,
 )
 
-__all__ = ["BatchResult", "Case", "Solver", "simulate"]
+__all__ = ["BatchResult", "Case", "Solver", "ratio", "simulate", "summarise"]
 
 
 @dataclass(frozen=True)
@@ -130,11 +130,17 @@ class BatchResult:
     q0, q0_dot, f_in : ndarray, shape (B, T) or None
         Excitations at the output samples: road [m], road rate [m/s], powertrain force [N].
     rms : ndarray, shape (B, n)
-        RMS of the sampled power [W] (paper Table 3).
-    energy : ndarray, shape (B, n)
-        Dissipated energy ``∫ P_i dt`` [J], integrated inside the RK4 step.
+        RMS of the sampled power [W] (paper Table 3), over the ``steps + 1`` output samples
+        ``t_k = k dt``, ``k = 0 … steps`` (``t = 0`` included: the zero initial state against
+        the road's rate there).
     mean : ndarray, shape (B, n)
-        Mean dissipated power ``energy / duration`` [W], the heat rate that warms the part.
+        Mean of the same samples [W]: the heat rate that warms the part, from the same
+        estimator as ``rms``.
+    energy : ndarray, shape (B, n)
+        Dissipated energy ``∫ P_i dt`` [J], integrated inside the RK4 step (the integral that
+        closes the energy balance). At a converged step ``energy ≈ mean · duration``; where the
+        step is not converged (the paper's suspension at 1 ms) the two part, and the step
+        check shows by how much.
     work_in : ndarray, shape (B,)
         Work done by road and powertrain ``∫(−F_1 q̇0 + F_in q̇_forced) dt`` [J].
     mech_start, mech_end : ndarray, shape (B,)
@@ -174,14 +180,25 @@ class BatchResult:
 
     @property
     def relative_residual(self) -> np.ndarray:
-        """``|residual| / Σ energy`` [-]."""
-        return np.abs(self.residual) / np.sum(self.energy, axis=-1)
+        """``|residual| / Σ energy`` [-] (NaN where nothing is dissipated or the run failed)."""
+        return ratio(np.abs(self.residual), np.sum(self.energy, axis=-1))
 
     def raise_on_failure(self) -> None:
         """Raise :class:`SimulationError` with the first failed run's message."""
         if not np.all(self.success):
             b = int(np.flatnonzero(~self.success)[0])
             raise SimulationError(self.messages[b])
+
+
+def ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """``num / den`` elementwise, NaN where ``den`` is zero or either is NaN (no warning).
+
+    Printed and reported as "—"; never written as data.
+    """
+    num, den = np.broadcast_arrays(np.asarray(num, dtype=float), np.asarray(den, dtype=float))
+    out = np.full(num.shape, np.nan)
+    np.divide(num, den, out=out, where=(den != 0) & np.isfinite(den) & np.isfinite(num))
+    return out
 
 
 def _messages(state: KernelState, names: tuple[str, ...], solver: Solver, offset: int = 0):
@@ -282,8 +299,8 @@ def simulate(
     state = KernelState.zeros(B, n)
 
     # excitation at t = 0 and the power of the (zero) initial state
-    q0_start = np.array([u.road.sample(0.0, h, 1)[0][0] for u in uniq])[index]
-    q0d_start = np.array([u.road.sample(0.0, h, 1)[1][0] for u in uniq])[index]
+    start = np.array([[x[0] for x in u.road.sample(0.0, h, 1)] for u in uniq])[index]
+    q0_start, q0d_start = start[:, 0], start[:, 1]
     v_start = np.zeros((B, n))
     v_start[:, 0] = -q0d_start  # Ḋ_0 = q̇_0 − q̇0 with q̇ = 0
     p_start = damper_force(v_start, damper) * v_start
@@ -355,7 +372,9 @@ def summarise(
     # the solver's bounds and cannot overflow
     with np.errstate(over="ignore", invalid="ignore"):
         nan = np.where(ok, 1.0, np.nan)
-        rms = np.sqrt(state.sum_p2[:, :n] / (solver.steps + 1)) * nan[:, None]
+        n_samples = solver.steps + 1
+        rms = np.sqrt(state.sum_p2[:, :n] / n_samples) * nan[:, None]
+        mean = state.sum_p[:, :n] / n_samples * nan[:, None]
         energy = state.acc[:, 1 : 1 + n] * nan[:, None]
         work_in = state.acc[:, 0] * nan
         zeros = np.zeros((B, n))
@@ -371,7 +390,7 @@ def summarise(
         mass_names=cases[0].chain.mass_names,
         rms=rms,
         energy=energy,
-        mean=energy / solver.duration,
+        mean=mean,
         work_in=work_in,
         mech_start=mech_start,
         mech_end=mech_end,

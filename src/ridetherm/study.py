@@ -11,7 +11,7 @@ from .errors import InputError
 from .integrate import solve_adaptive
 from .presets import TABLE3
 from .scenario import Scenario, analysis_settings, build, paper_scenario
-from .simulate import BatchResult, Case, Solver, simulate
+from .simulate import BatchResult, Case, Solver, ratio, simulate
 from .spectral import CoherenceResult, coherence_analysis
 from .stability import PrecheckReport, precheck
 from .thermal import summary_rows
@@ -181,11 +181,15 @@ class StepCheck:
     rel_residual: np.ndarray
 
     def rms_change(self) -> np.ndarray:
-        """Relative change of the RMS from the first to the last factor, shape (B, n)."""
-        return self.rms[-1] / self.rms[0] - 1.0
+        """Relative change of the RMS from the first to the last factor, shape (B, n).
+
+        NaN where the RMS is zero (an element without damping): shown as "—".
+        """
+        return ratio(self.rms[-1], self.rms[0]) - 1.0
 
     def energy_change(self) -> np.ndarray:
-        return self.energy[-1] / self.energy[0] - 1.0
+        """Relative change of the dissipated energy, as :meth:`rms_change`."""
+        return ratio(self.energy[-1], self.energy[0]) - 1.0
 
 
 def step_check(study: Study, factors: Sequence[int] = (1, 2)) -> StepCheck:
