@@ -96,7 +96,8 @@ def test_quarter_car_and_long_chains_go_through_the_right_kernels():
     el = Element("tyre", SpringLaw((2e5,)), DamperLaw((300.0,)))
     sus = Element("damper", SpringLaw((2e4, 0.0, 1e5)), DamperLaw((1500.0, 800.0)))
     quarter = Chain((40.0, 400.0), (el, sus), forced=-1)
-    long = Chain((40.0, 400.0, 60.0, 20.0), (el, sus, sus, sus))
+    mounts = [Element(f"mount{i}", sus.spring, sus.damper) for i in (1, 2)]
+    long = Chain((40.0, 400.0, 60.0, 20.0), (el, sus, *mounts))
     road = paper_road(speed=20.0, A0=2e-3, B0=0.0, seed=2, f_max=50.0)
     solver = Solver(steps=800)
     for chain in (quarter, long):

@@ -61,7 +61,7 @@ BAD_FILES = [
     (
         '[road]\nkind = "table"\nfrequencies = [1.0, 2.0]\n'
         "amplitudes = [0.001]\nphases = [0.0, 0.0]\n",
-        "harmonics",
+        "road.amplitudes",
     ),
     (
         '[road]\nkind = "table"\nfrequencies = [-1.0]\namplitudes = [0.001]\nphases = [0.0]\n',
@@ -375,6 +375,12 @@ def test_batch_commands_precheck_and_unsafe(tmp_path, monkeypatch, capsys):
         assert len(err.strip().splitlines()) == 1
         code, _, err = run_cli([*args, "--out", tmp_path / args[0], "--unsafe", "--no-plots"],
                                monkeypatch, capsys)  # fmt: skip
-        assert "--unsafe" in err  # the warning says the run may diverge
+        # forced, it runs and warns; the Monte Carlo reference road really diverges (exit 1),
+        # the sweep keeps the designs that survive and marks the others
+        if args[0] == "montecarlo":
+            assert code == 1 and "diverged at t = " in err, err
+        else:
+            assert "--unsafe: internal step 10 ms exceeds the RK4 stability limit" in err
+            assert code == 0 and (tmp_path / "sweep" / "sweep.nc").exists(), err
     code, _, err = run_cli(["sweep", scen, "--vary", "vehicle.m1=-1:2:3"], monkeypatch, capsys)
     assert code == 2 and "vehicle.m1" in err and ">= 0.001 kg" in err

@@ -533,6 +533,7 @@ def monte_carlo(
     if root < 0:
         raise InputError("--seed", root, "an integer >= 0")
     ref = simulate_summaries(case, solver)
+    ref.raise_on_failure()  # the scenario's own road must run, or there is nothing to place
     # child i of SeedSequence(root).spawn(runs), made group by group so that memory does not
     # grow with the number of runs
     parts = []
@@ -561,6 +562,10 @@ def monte_carlo(
 # --- sweeps -------------------------------------------------------------------------------------
 
 
+#: Values per swept field (each is validated through the schema; 10⁵ take ≈10 s to check).
+MAX_VALUES = 100_000
+
+
 def parse_vary(text: str) -> tuple[str, np.ndarray]:
     """``"powertrain.rpm=800:6000:53"`` → ``("powertrain.rpm", linspace(800, 6000, 53))``.
 
@@ -586,6 +591,9 @@ def parse_vary(text: str) -> tuple[str, np.ndarray]:
                          "a comma-separated list of numbers") from None  # fmt: skip
     if vals.size == 0 or not np.all(np.isfinite(vals)):
         raise InputError(f"--vary {name}", spec, "finite numbers")
+    if vals.size > MAX_VALUES:
+        raise InputError(f"--vary {name}", spec, f"at most {MAX_VALUES} values per field",
+                         "use a coarser grid, or split the sweep")  # fmt: skip
     return name, vals
 
 

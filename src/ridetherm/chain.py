@@ -161,6 +161,16 @@ class Chain:
         if len(self.elements) != n:
             raise InputError("vehicle.elements", len(self.elements), f"exactly {n} (one per mass)")
         names = tuple(self.mass_names) or tuple(f"m{j + 1}" for j in range(n))
+        if len(names) != n:
+            raise InputError("vehicle.mass_names", list(names), f"{n} names (one per mass) or none")
+        element_names = [e.name for e in self.elements]
+        for what, labels in (
+            ("vehicle.mass_names", names),
+            ("vehicle.elements.name", element_names),
+        ):
+            dup = sorted({x for x in labels if list(labels).count(x) > 1})
+            if dup:
+                raise InputError(what, dup[0], "unique names", "give every one its own name")
         object.__setattr__(self, "mass_names", names)
         forced = self.forced if self.forced >= 0 else n + self.forced
         if not 0 <= forced < n:

@@ -37,6 +37,16 @@ def _progress(total_runs: int, label: str, *, min_runs: int = 200):
     return cb, prog.stop
 
 
+def _save_png(fig, path: Path) -> None:
+    import io
+
+    from .output import write_atomic
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    write_atomic(path, buf.getvalue())
+
+
 def _print_warnings(warnings) -> None:
     from .cli import err_console
 
@@ -140,7 +150,7 @@ def montecarlo(
     if plots:
         from .plots.sweep import plot_distribution
 
-        plot_distribution(mc).savefig(outdir / "montecarlo.png", dpi=110)
+        _save_png(plot_distribution(mc), outdir / "montecarlo.png")
     out_console.print(f"Results written to [bold]{outdir}[/bold]")
 
 
@@ -234,7 +244,7 @@ def sweep(
     if plots:
         from .plots.sweep import plot_sweep
 
-        plot_sweep(r).savefig(outdir / "sweep.png", dpi=110)
+        _save_png(plot_sweep(r), outdir / "sweep.png")
     out_console.print(f"Results written to [bold]{outdir}[/bold]")
 
 

@@ -53,6 +53,12 @@ def prepare_out(out: Path | None, command: str, *, overwrite: bool) -> Path:
     return out
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(path: Path, data: bytes | str) -> None:
     """Write a file so that a crash mid-write leaves any previous version intact.
 
@@ -67,6 +73,9 @@ def write_atomic(path: Path, data: bytes | str) -> None:
             f.write(raw)
             f.flush()
             os.fsync(f.fileno())
+        # mkstemp makes the file private (0600); results are meant to be shared: the mode of
+        # the file replaced, or what the user's umask gives a new file
+        os.chmod(tmp, path.stat().st_mode & 0o777 if path.exists() else 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -151,7 +151,9 @@ class PaperVehicle(_Model):
 class ElementSpec(_Model):
     """One element of a general chain."""
 
-    name: str = Field(description="label, e.g. 'tyre'")
+    name: str = Field(
+        pattern=r"^[A-Za-z][A-Za-z0-9_-]{0,31}$", description="label, e.g. 'tyre' (unique)"
+    )
     spring: list[Annotated[float, Field(ge=-SPRING_MAX, le=SPRING_MAX)]] = Field(
         description="spring coefficients of D, D², D³, … [N/m, N/m², N/m³, …]", min_length=1
     )
@@ -247,6 +249,14 @@ class TableRoad(_Model):
     phases: list[Annotated[float, Field(ge=-1e6, le=1e6)]] = Field(
         description="[rad]", min_length=1
     )
+
+    @model_validator(mode="after")
+    def _same_lengths(self) -> TableRoad:
+        for name in ("amplitudes", "phases"):
+            n, nf = len(getattr(self, name)), len(self.frequencies)
+            if n != nf:
+                raise InputError(f"road.{name}", f"{n} values", f"one per frequency ({nf})")
+        return self
 
     def series(self) -> HarmonicSeries:
         return HarmonicSeries(self.frequencies, self.amplitudes, self.phases)
@@ -365,7 +375,12 @@ Powertrain = Annotated[IcePowertrain | EmPowertrain | NoPowertrain, Field(discri
 class Scenario(_Model):
     """One study case: what to simulate and how to analyse it."""
 
-    name: str = Field("scenario", description="label of the scenario (file names, tables)")
+    name: str = Field(
+        "scenario",
+        pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]{0,63}$",
+        description="label of the scenario, also its file name in output folders: letters, "
+        "digits, '.', '_', '-'",
+    )
     description: str = Field("", description="free text shown in reports")
     vehicle: Vehicle = Field(default_factory=PaperVehicle)
     road: Road = Field(default_factory=PaperRoad)
@@ -423,13 +438,22 @@ def _input_error(e: ValidationError, prefix: str = "") -> InputError:
             err.get("input", {}).get("kind") if isinstance(err.get("input"), dict) else None,
             msg.split(" (")[0].replace("Input tag", "a tag"),
         )
-    if " is not allowed: must be " in msg:  # our InputError re-raised inside a validator
-        return InputError(field, err.get("input"), msg.split(" is not allowed: must be ", 1)[1])
+    original = err.get("ctx", {}).get("error")
+    if isinstance(original, InputError):  # raised by one of our validators
+        if "." in original.field:  # it knows its full path
+            return original
+        return InputError(field, original.value, original.allowed, original.fix)
     info = _field_info(err["loc"])
     extra = info.json_schema_extra if info is not None else None
     unit = str(extra.get("unit", "")) if isinstance(extra, dict) else ""
     ops = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
            "less_than_equal": "<="}  # fmt: skip
+    if err["type"] == "string_pattern_mismatch":
+        what = (
+            "letters, digits, '.', '_' or '-'" if field == "name" else "letters, digits, '_', '-'"
+        )
+        return InputError(field, err.get("input"), f"a short name of {what} "
+                          "(it is used in file and column names)", "rename it")  # fmt: skip
     if err["type"] in ops:
         limit = next(iter(err.get("ctx", {}).values()), "")
         allowed = f"{ops[err['type']]} {limit:g}" if isinstance(limit, int | float) else str(limit)

@@ -52,12 +52,13 @@ class HarmonicSeries:
             a.setflags(write=False)
             object.__setattr__(self, name, a)
             arrs.append(a)
-        if not (len(arrs[0]) == len(arrs[1]) == len(arrs[2])):
-            raise InputError(
-                "harmonics",
-                tuple(len(a) for a in arrs),
-                "frequencies, amplitudes and phases of equal length",
-            )
+        for name, a in (("amplitudes", arrs[1]), ("phases", arrs[2])):
+            if len(a) != len(arrs[0]):
+                raise InputError(
+                    name,
+                    f"{len(a)} values",
+                    f"one per frequency ({len(arrs[0])} frequencies)",
+                )
         if np.any(self.frequencies < 0):
             k = int(np.flatnonzero(self.frequencies < 0)[0])
             raise InputError(f"frequencies[{k}]", float(self.frequencies[k]), ">= 0 Hz")
