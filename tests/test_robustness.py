@@ -72,7 +72,7 @@ BAD_FILES = [
     ('[powertrain]\nkind = "diesel"\n', "powertrain.kind"),
     ('[powertrain]\nkind = "em"\npoles = 7\n', "powertrain.poles"),
     ('[powertrain]\nkind = "em"\neps = [0.01, -0.01]\n', "powertrain.eps[1]"),
-    ('[powertrain]\nkind = "em"\norder_basis = "electromagnetic"\n', "powertrain frequency"),
+    ('[powertrain]\nkind = "em"\norder_basis = "electromagnetic"\n', "powertrain.rpm"),
     ('[powertrain]\nkind = "em"\nphases = [0.0]\n', "powertrain.phases"),
     ("[solver]\ndt = 0.0\n", "solver.dt"),
     ("[solver]\ndt = -1e-3\n", "solver.dt"),

@@ -194,14 +194,17 @@ def _coherence_outputs(study, outdir: Path, paper_numbers: bool) -> list:
     return results
 
 
-def _save_figures(study, results, outdir: Path, *, time_histories: bool = True) -> list:
-    """Render the study's figures once and write them as PNG files; return them."""
+def _save_figures(
+    study, results, outdir: Path, *, time_histories: bool = True, write: bool = True
+) -> list:
+    """Render the study's figures once, write them as PNG files if asked; return them."""
     from .figures import study_figures
     from .output import write_atomic
 
     figs = study_figures(study, results, time_histories=time_histories)
-    for f in figs:
-        write_atomic(outdir / f.filename, f.png)
+    if write:
+        for f in figs:
+            write_atomic(outdir / f.filename, f.png)
     return figs
 
 
@@ -270,7 +273,7 @@ def paper(
         "(x8) and road amplitudes that grow up to 500 Hz; the paper itself says it is "
         "overestimated (SPEC §8). Absolute values depend on the assumed A0, B0, v, r, λ."
     )
-    figs = _save_figures(study, results, outdir) if plots or report else None
+    figs = _save_figures(study, results, outdir, write=plots) if plots or report else None
     if report:
         from .report import command_line, write_report
 
@@ -469,6 +472,9 @@ def main() -> None:
 
 
 def _fail(e: Exception, code: int) -> None:
+    from .output import remove_empty_created
+
+    remove_empty_created()
     if _STATE["debug"]:
         traceback.print_exc()
     err_console.print(f"ridetherm: error: {e}")

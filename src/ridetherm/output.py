@@ -12,10 +12,23 @@ from pathlib import Path
 
 from .errors import InputError
 
-__all__ = ["DEFAULT_ROOT", "prepare_out", "write_atomic", "write_csv"]
+__all__ = ["DEFAULT_ROOT", "prepare_out", "remove_empty_created", "write_atomic", "write_csv"]
 
 #: Default parent of output folders (listed in .gitignore).
 DEFAULT_ROOT = Path("ridetherm-out")
+
+#: Folders this process created, so that a command that fails leaves no empty folder behind.
+_CREATED: list[Path] = []
+
+
+def remove_empty_created() -> None:
+    """Remove the output folders this process created if they are still empty."""
+    while _CREATED:
+        p = _CREATED.pop()
+        try:
+            p.rmdir()  # only succeeds on an empty folder
+        except OSError:
+            pass
 
 
 def prepare_out(out: Path | None, command: str, *, overwrite: bool) -> Path:
@@ -33,6 +46,7 @@ def prepare_out(out: Path | None, command: str, *, overwrite: bool) -> Path:
         while True:
             try:
                 path.mkdir(parents=True, exist_ok=False)
+                _CREATED.append(path)
                 return path
             except FileExistsError:
                 k += 1
@@ -49,7 +63,9 @@ def prepare_out(out: Path | None, command: str, *, overwrite: bool) -> Path:
                 f"a new or empty folder (it holds {len(taken)} entries, e.g. {taken[0]})",
                 "pass --overwrite to replace what the command writes, or name another folder",
             )
-    out.mkdir(parents=True, exist_ok=True)
+    if not out.exists():
+        out.mkdir(parents=True)
+        _CREATED.append(out)
     return out
 
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import base64
 import html
-import io
 import math
 import shlex
 import sys
@@ -308,19 +307,6 @@ def _table(head: Sequence[str], rows: Iterable[Sequence[str]], *, cls: str = "")
 class _Row:
     cells: Sequence[str]
     cls: str = ""
-
-
-def _png(fig) -> str:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
-    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
-
-
-def _figure(fig, caption: str, fig_id: str) -> str:
-    return (
-        f'<figure id="{fig_id}"><img src="{_png(fig)}" alt="{_e(caption)}">'
-        f"<figcaption>{_e(caption)}</figcaption></figure>"
-    )
 
 
 def _category(source: str) -> str:

@@ -507,6 +507,8 @@ def _field_info(loc: tuple[Any, ...]) -> Any:
 def parse_scenario(data: dict[str, Any], *, source: str = "") -> Scenario:
     """Validate a mapping (e.g. parsed TOML) into a :class:`Scenario`.
 
+    ``source`` (a file name) prefixes the field in error messages.
+
     Raises
     ------
     InputError
@@ -515,7 +517,10 @@ def parse_scenario(data: dict[str, Any], *, source: str = "") -> Scenario:
     try:
         return Scenario.model_validate(data)
     except ValidationError as e:
-        raise _input_error(e) from None
+        err = _input_error(e)
+    if source:  # say which file, e.g. when a folder of scenarios is read
+        raise InputError(f"{source}: {err.field}", err.value, err.allowed, err.fix)
+    raise err
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -531,7 +536,7 @@ def load_scenario(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise InputError("SCENARIO", str(p), f"valid TOML ({e})") from None
-    return parse_scenario(data, source=str(p))
+    return parse_scenario(data, source=p.name)
 
 
 def _drop_none(d: Any) -> Any:

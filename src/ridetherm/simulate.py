@@ -103,15 +103,15 @@ class Case:
     def check_grid(self, solver: Solver) -> None:
         """Refuse excitation above the Nyquist frequency ``1/(2 dt)`` of the output grid."""
         nyq = 0.5 / solver.dt
-        for name, s in (("road.f_max", self.road), ("powertrain frequency", self.force)):
-            if s.f_max > nyq * (1 + 1e-12):
-                raise InputError(
-                    name,
-                    round(s.f_max, 6),
-                    f"<= the Nyquist frequency 1/(2 dt) = {nyq:g} Hz "
-                    f"of solver.dt = {solver.dt:g} s",
-                    f"set solver.dt <= {0.5 / s.f_max:.3g} s or lower the excitation frequency",
-                )
+        where = f"<= the Nyquist frequency 1/(2 dt) = {nyq:g} Hz of solver.dt = {solver.dt:g} s"
+        if self.road.f_max > nyq * (1 + 1e-12):
+            raise InputError("road.f_max", round(self.road.f_max, 6), where,
+                             f"set solver.dt <= {0.5 / self.road.f_max:.3g} s or lower "
+                             "road.f_max")  # fmt: skip
+        if self.force.f_max > nyq * (1 + 1e-12):
+            raise InputError("powertrain.rpm", f"highest harmonic {self.force.f_max:.6g} Hz",
+                             where, f"set solver.dt <= {0.5 / self.force.f_max:.3g} s or lower "
+                             "powertrain.rpm (or the order basis)")  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -86,7 +86,7 @@ def plot_power(
 
 
 def plot_power_all(result: BatchResult, run: int = 0, *, title: str = "") -> Figure:
-    """One panel per element: ``P_i(t)`` [W] of one run, log scale where it spans decades."""
+    """One panel per element: ``P_i(t)`` [W] of one run, each on its own linear scale."""
     n = len(result.element_names)
     fig = Figure(figsize=(8.0, 2.4 * n), layout="tight")
     axes = fig.subplots(n, 1, sharex=True)
