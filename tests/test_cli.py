@@ -58,6 +58,21 @@ def test_paper_reproduces_table3_within_factor_3_and_claims(paper_out):
         assert math.isfinite(float(r["mean_W"])) and float(r["energy_J"]) > 0
 
 
+#: Our Table 3 with the preset defaults (seed 1). The run is deterministic: a change here is a
+#: change of the physics, the defaults or the numerics, and must be explained.
+OURS = {("ice", "tyre"): 4681798.297918982, ("ice", "suspension"): 26225.666301719102,
+        ("ice", "mount"): 2.6613939267276887, ("em", "tyre"): 4699350.32572006,
+        ("em", "suspension"): 19783.045172083224, ("em", "mount"): 0.5542894607826613}  # fmt: skip
+
+
+def test_paper_values_are_pinned_and_within_a_factor_2(paper_out):
+    rows = read_csv(paper_out / "table3.csv")
+    for r in rows:
+        key = (r["powertrain"], r["element"])
+        assert float(r["rms_W"]) == pytest.approx(OURS[key], rel=1e-9), key
+        assert 0.5 < float(r["ratio_to_paper"]) < 2.0, key  # README: within a factor of 2
+
+
 def test_paper_writes_inputs_and_figures(paper_out):
     for f in (
         "inputs.csv",
@@ -155,7 +170,7 @@ def test_divergence_exit_1_names_time_and_element(tmp_path, monkeypatch, capsys)
     code, _, err = run_cli(["run", scen, "--out", out, "--unsafe"], monkeypatch, capsys)
     err = "\n".join(x for x in err.splitlines() if "warning" not in x)
     assert code == 1
-    assert "diverged at t = " and "'tyre'" in err and len(err.strip().splitlines()) == 1
+    assert "diverged at t = " in err and "'tyre'" in err and len(err.strip().splitlines()) == 1
     assert not (out / "summary.csv").exists()
 
 

@@ -60,14 +60,16 @@ def test_em_force_eq5_and_order_bases():
 def test_iso8608_variance_equals_integrated_psd():
     v = 25.0
     road = iso8608_road(road_class="C", speed=v, harmonics=400, f_min=0.5, f_max=40.0, seed=2)
-    # integrated PSD over the band the harmonics represent (midpoint edges)
+    # integrated PSD over the band the harmonics represent (midpoint edges); for w = 2,
+    # G(f) = Gd(n0) n0² v / f², so the integral is Gd(n0) n0² v (1/f_a − 1/f_b)
     f = road.frequencies
     edges = np.concatenate([[f[0]], 0.5 * (f[1:] + f[:-1]), [f[-1]]])
+    var_psd = 256e-6 * 0.1**2 * v * (1 / edges[0] - 1 / edges[-1])
     ff = np.geomspace(edges[0], edges[-1], 200_001)
-    G = iso8608_psd(ff / v, "C") / v
-    var_psd = np.trapezoid(G, ff)
+    assert np.trapezoid(iso8608_psd(ff / v, "C") / v, ff) == pytest.approx(var_psd, rel=1e-6)
     var_harm = 0.5 * np.sum(road.amplitudes**2)
-    assert var_harm == pytest.approx(var_psd, rel=2e-2)  # midpoint rule of a f^-2 PSD
+    # Σ G(f_k) Δf_k of 400 log-spaced bands against the integral: 6e-5 measured
+    assert var_harm == pytest.approx(var_psd, rel=1e-3)
     # and the synthesised profile's variance (long record, random phases average out)
     x, _ = road.sample(0.0, 2e-3, 2_000_000)
     assert np.var(x) == pytest.approx(var_harm, rel=0.05)

@@ -186,10 +186,12 @@ def test_as_printed_and_corrected_differ_exactly_in_the_typo_terms():
 def test_substeps_keep_the_output_grid_and_converge():
     case = _paper_cases()[0]
     base = Solver(dt=1e-3, steps=1000)
-    fine = simulate(case, replace(base, substeps=8), store=False).energy
+    fine = simulate(case, replace(base, substeps=16), store=False).energy
     e = [simulate(case, replace(base, substeps=k), store=False).energy for k in (2, 4)]
-    err = [np.abs(x - fine).max() / np.abs(fine).max() for x in e]
-    assert err[1] < err[0] / 8  # ≥ 3rd order before round-off; RK4 gives ≈16
+    err = [np.abs(x - fine) / np.abs(fine) for x in e]
+    # every element converges when the step is halved: ≥ 3rd order (RK4 gives ≈16 in the
+    # asymptotic range; the mount, slowest to get there, shows ≈9 between 1/2 and 1/4 ms)
+    assert np.all(err[1] < err[0] / 8), (err[0], err[1])
 
 
 def test_adaptive_cross_check_agrees_with_fixed_step():

@@ -88,6 +88,26 @@ BAD_FILES = [
         "vehicle.elements[0].damper[0]",
     ),
     ("[solver\ndt = 1\n", "SCENARIO"),
+    ('name = "../escaped"\n', "name"),
+    ('name = "a/b"\n', "name"),
+    (
+        CHAIN2.format(
+            d1="8e3", more='[[vehicle.elements]]\nname = "tyre"\nspring = [1e4]\ndamper = [1e3]\n'
+        ),
+        "vehicle.elements.name",
+    ),
+    (
+        CHAIN2.format(
+            d1="8e3", more='[[vehicle.elements]]\nname = "s"\nspring = [1e4]\ndamper = [1e3]\n'
+        ).replace("masses = [40.0, 400.0]", 'masses = [40.0, 400.0]\nmass_names = ["a", "b", "c"]'),
+        "vehicle.mass_names",
+    ),
+    (
+        CHAIN2.format(
+            d1="8e3", more='[[vehicle.elements]]\nname = "s,t"\nspring = [1e4]\ndamper = [1e3]\n'
+        ),
+        "vehicle.elements[1].name",
+    ),
 ]
 
 
@@ -384,3 +404,34 @@ def test_batch_commands_precheck_and_unsafe(tmp_path, monkeypatch, capsys):
             assert code == 0 and (tmp_path / "sweep" / "sweep.nc").exists(), err
     code, _, err = run_cli(["sweep", scen, "--vary", "vehicle.m1=-1:2:3"], monkeypatch, capsys)
     assert code == 2 and "vehicle.m1" in err and ">= 0.001 kg" in err
+
+
+def test_zero_damping_element_gives_zero_power_and_no_warning(tmp_path, monkeypatch, capsys):
+    scen = tmp_path / "zd.toml"
+    scen.write_text("[vehicle]\nx11 = 0.0\nx12 = 0.0\n[solver]\nsteps = 500\n")
+    code, out, err = run_cli(["run", scen, "--out", tmp_path / "o"], monkeypatch, capsys)
+    assert code == 0, err
+    assert "RuntimeWarning" not in err and "nan" not in out.lower()
+    rows = (tmp_path / "o" / "summary.csv").read_text().splitlines()
+    mount = next(r for r in rows if ",mount," in r)
+    assert mount.split(",")[2:5] == ["0.0", "0.0", "0.0"]
+
+
+def test_written_files_are_readable_by_others(tmp_path):
+    old = os.umask(0o022)
+    try:
+        write_atomic(tmp_path / "new.csv", "a\n")
+        assert (tmp_path / "new.csv").stat().st_mode & 0o777 == 0o644
+        (tmp_path / "old.csv").write_text("x")
+        os.chmod(tmp_path / "old.csv", 0o640)
+        write_atomic(tmp_path / "old.csv", "y")
+        assert (tmp_path / "old.csv").stat().st_mode & 0o777 == 0o640  # mode kept on replace
+    finally:
+        os.umask(old)
+
+
+def test_paper_no_plots_writes_no_png(tmp_path, monkeypatch, capsys):
+    code, _, err = run_cli(["paper", "--out", tmp_path / "p", "--no-plots"], monkeypatch, capsys)
+    assert code == 0, err
+    names = {p.name for p in (tmp_path / "p").iterdir()}
+    assert "report.html" in names and not [n for n in names if n.endswith(".png")]
