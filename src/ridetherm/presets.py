@@ -17,7 +17,10 @@ __all__ = [
     "TABLE2",
     "TABLE3",
     "Sourced",
+    "estimate_em_peak_radial_force",
+    "estimate_ev_sprung_mass",
     "estimate_powertrain_mass",
+    "estimate_total_mass",
     "paper_chain",
 ]
 
@@ -124,3 +127,45 @@ def estimate_powertrain_mass(power_kW: float, kind: Literal["ice", "em"]) -> tup
         raise InputError("power_kW", power_kW, "> 0 kW")
     lo, hi = ratios[kind]
     return power_kW / hi, power_kW / lo
+
+
+def estimate_total_mass(powertrain_mass: float, kind: Literal["ice", "em"]) -> tuple[float, float]:
+    """Vehicle mass range [kg] from the powertrain mass (paper §2).
+
+    The powertrain is 18–25 % of the total mass for ICE and 8–12 % for EM (battery
+    excluded).
+
+    Returns
+    -------
+    (low, high) : tuple of float
+        [kg].
+    """
+    shares = {"ice": (0.18, 0.25), "em": (0.08, 0.12)}
+    if kind not in shares:
+        raise InputError("kind", kind, "'ice' or 'em'")
+    if not powertrain_mass > 0:
+        raise InputError("powertrain_mass", powertrain_mass, "> 0 kg")
+    lo, hi = shares[kind]
+    return powertrain_mass / hi, powertrain_mass / lo
+
+
+def estimate_ev_sprung_mass(ice_sprung_mass: float) -> tuple[float, float]:
+    """Sprung mass range [kg] of the EV counterpart of an ICE car: 30–40 % more (paper §2)."""
+    if not ice_sprung_mass > 0:
+        raise InputError("ice_sprung_mass", ice_sprung_mass, "> 0 kg")
+    return 1.3 * ice_sprung_mass, 1.4 * ice_sprung_mass
+
+
+def estimate_em_peak_radial_force(motor_mass: float, g: float = 9.81) -> tuple[float, float]:
+    """Peak radial force range [N] of an electric motor: 0.5–2 % of its weight (paper §1.3).
+
+    Parameters
+    ----------
+    motor_mass : float
+        [kg].
+    g : float
+        Gravity [m/s²].
+    """
+    if not motor_mass > 0:
+        raise InputError("motor_mass", motor_mass, "> 0 kg")
+    return 0.005 * motor_mass * g, 0.02 * motor_mass * g
