@@ -13,6 +13,7 @@ to the field's SI unit here, at the boundary.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Iterator
 from pathlib import Path
@@ -222,12 +223,21 @@ class IsoRoad(_Model):
         "C", description="ISO 8608 class", json_schema_extra={"source": "assumption"}
     )
     speed: MPS = Q("m/s", 20.0, "assumption", "vehicle speed", ge=SPEED_MIN, le=SPEED_MAX)
-    harmonics: int = Field(200, ge=1, le=100_000, description="number of harmonics")
+    harmonics: int = Field(
+        200, ge=1, le=100_000, description="number of harmonics",
+        json_schema_extra={"source": "assumption (200 log-spaced bands, 0.3 % of the variance)"},
+    )  # fmt: skip
     f_min: Hertz = Q("Hz", 0.5, "assumption", "lowest harmonic", gt=0, le=FREQ_MAX)
     f_max: Hertz = Q("Hz", 50.0, "assumption", "highest harmonic", gt=0, le=FREQ_MAX)
-    spacing: Literal["linear", "log"] = Field("log", description="frequency spacing")
+    spacing: Literal["linear", "log"] = Field(
+        "log", description="frequency spacing",
+        json_schema_extra={"source": "assumption (a 1/f² PSD is resolved evenly in log f)"},
+    )  # fmt: skip
     waviness: Ratio = Q("-", 2.0, "ISO 8608", "PSD exponent w", gt=0, le=10.0)
-    seed: int = Field(1, ge=0, description="seed of the random phases")
+    seed: int = Field(
+        1, ge=0, description="seed of the random phases",
+        json_schema_extra={"source": "assumption"},
+    )  # fmt: skip
 
     def series(self) -> HarmonicSeries:
         return iso8608_road(road_class=self.road_class, speed=self.speed,
@@ -297,7 +307,10 @@ class EmPowertrain(_Model):
     phases: list[Annotated[float, Field(ge=-1e6, le=1e6)]] | None = Field(
         None, json_schema_extra={"unit": "rad", "source": "assumption: all 0 (SPEC §3)"}
     )
-    poles: int = Field(8, ge=2, json_schema_extra={"unit": "", "source": "paper §2"})
+    poles: int = Field(
+        8, ge=2, description="number of poles (even)",
+        json_schema_extra={"unit": "", "source": "paper §2"},
+    )  # fmt: skip
     order_basis: Literal["shaft", "electromagnetic"] = Field(
         "shaft", json_schema_extra={"unit": "", "source": "paper eq. 5 literal (SPEC §3)"}
     )
@@ -355,7 +368,10 @@ class AnalysisSpec(_Model):
             "paper's Fig. 5 level",
         },
     )
-    noverlap: int | None = Field(None, ge=0, description="segment overlap; default nperseg // 2")
+    noverlap: int | None = Field(
+        None, ge=0, description="segment overlap; default nperseg // 2",
+        json_schema_extra={"source": "scipy.signal.welch default (half a segment)"},
+    )  # fmt: skip
     window: Literal["hann", "hamming", "boxcar", "blackman"] = Field(
         "hann", description="Welch window", json_schema_extra={"source": "assumption"}
     )
@@ -673,9 +689,13 @@ def schema_markdown() -> str:
             ann = str(info.annotation)
             if "Literal" in ann:
                 allowed.append(ann[ann.index("Literal[") + 8 : ann.index("]")].replace("'", '"'))
-            out.append(
-                f"| `{name}` | {extra.get('unit', '')} | `{default!r}` | {', '.join(allowed)} "
-                f"| {extra.get('source', '')} | {info.description or ''} |"
-            )
+            if not allowed:  # constraints on the items of a list, e.g. masses ≥ 1e-3 kg
+                for sym, attr in (("≥", "ge"), (">", "gt"), ("≤", "le"), ("<", "lt")):
+                    m = re.search(rf"{attr}=([-0-9.e+]+)", ann)
+                    if m:
+                        allowed.append(f"each {sym} {float(m.group(1)):g}")
+            cells = [f"`{name}`", str(extra.get("unit", "")), f"`{default!r}`", ", ".join(allowed),
+                     str(extra.get("source", "")), info.description or ""]  # fmt: skip
+            out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
         out.append("")
     return "\n".join(out)
