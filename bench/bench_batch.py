@@ -27,7 +27,7 @@ from ridetherm.batch import road_realisation, simulate_summaries
 from ridetherm.integrate import rk4_numpy, solve_adaptive
 from ridetherm.presets import MASSES, paper_chain
 from ridetherm.scenario import build, paper_scenario
-from ridetherm.simulate import Case, _pack, simulate
+from ridetherm.simulate import Case, pack_cases, simulate
 
 #: Floating-point operations of one RK4 step of one run in the vectorised kernel (FMA = 2):
 #: four derivatives of 56, three trial states of 12, the update of 10 states (7 each), and
@@ -152,7 +152,7 @@ def main() -> None:
     exc[2, 0] = case.force.sample(0.0, 0.5 * h, m)[0]
 
     def numpy_batch(B):
-        masses, spring, damper, forced, _, _ = _pack(shared[:B])
+        masses, spring, damper, forced, _, _ = pack_cases(shared[:B])
         idx = np.zeros(B, dtype=np.int64)
         return best(lambda: rk4_numpy(masses, spring, damper, forced, tuple(exc), idx, h,
                                       nb_steps, 1), 1) * scale_np  # fmt: skip

@@ -20,7 +20,7 @@ import numpy as np
 
 from ridetherm.integrate import rk4_numpy
 from ridetherm.scenario import build, paper_scenario
-from ridetherm.simulate import _pack, simulate
+from ridetherm.simulate import pack_cases, simulate
 
 
 def best_of(f, repeat: int) -> float:
@@ -33,7 +33,7 @@ def best_of(f, repeat: int) -> float:
 
 
 def numpy_reference(case, sv):
-    masses, spring, damper, forced, _, index = _pack([case])
+    masses, spring, damper, forced, _, index = pack_cases([case])
     m = 2 * sv.steps * sv.substeps + 1
     exc = np.empty((3, 1, m))
     exc[0, 0], exc[1, 0] = case.road.sample(0.0, 0.5 * sv.h, m)

@@ -24,7 +24,7 @@ from ridetherm.excitation import HarmonicSeries, ice_force, paper_road
 from ridetherm.integrate import KernelState, pack_lanes, rk4_lanes, rk4_numpy
 from ridetherm.presets import MASSES, paper_chain
 from ridetherm.scenario import build, paper_scenario
-from ridetherm.simulate import Case, Solver, _pack, simulate
+from ridetherm.simulate import Case, Solver, pack_cases, simulate
 
 REL = 1e-12
 STEPS = 1500  # 1.5 s: every element past its transient, sin(ωt) arguments small
@@ -51,7 +51,7 @@ def test_vectorised_kernel_equals_numpy_reference():
         Case(paper_chain(MASSES[k]), road, ice_force(rpm=r))
         for k, r in (("ice", 1500), ("em", 900))
     ]
-    masses, spring, damper, forced, uniq, index = _pack(cases)
+    masses, spring, damper, forced, uniq, index = pack_cases(cases)
     h, N = 1e-3, 400
     exc = np.empty((3, len(uniq), 2 * N + 1))
     for e, u in enumerate(uniq):
@@ -106,7 +106,7 @@ def test_quarter_car_and_long_chains_go_through_the_right_kernels():
             Case(chain, road, HarmonicSeries([], [], [])),
         ]
         _same_summaries(simulate_summaries(cases, solver), simulate(cases, solver, store=False))
-    assert pack_lanes(*_pack([Case(long, road, ice_force(rpm=1500.0))])[:4]) is None
+    assert pack_lanes(*pack_cases([Case(long, road, ice_force(rpm=1500.0))])[:4]) is None
 
 
 def test_failed_runs_are_marked_and_the_others_kept():

@@ -12,7 +12,7 @@ from ridetherm.chain import damper_force, spring_force
 from ridetherm.excitation import HarmonicSeries, em_force, ice_force, paper_road
 from ridetherm.integrate import rk4_numpy
 from ridetherm.presets import MASSES, TABLE2, paper_chain
-from ridetherm.simulate import Case, Solver, _pack, simulate
+from ridetherm.simulate import Case, Solver, pack_cases, simulate
 from ridetherm.thermal import dissipated_power
 
 LINEAR = {k: 0.0 for k in ("x2", "x3", "x5", "x7", "x10", "x12")}
@@ -128,7 +128,7 @@ def test_power_never_negative_and_matches_numpy_definition():
     cases = _paper_cases()
     r = simulate(cases, Solver(steps=3000))
     assert np.all(r.power >= 0.0)
-    _, _, damper, *_ = _pack(cases)
+    _, _, damper, *_ = pack_cases(cases)
     ref = dissipated_power(r.v, r.q0_dot, damper)
     np.testing.assert_allclose(r.power, ref, rtol=1e-12, atol=0)
 
@@ -154,7 +154,7 @@ def test_compiled_kernel_equals_numpy_reference():
     cases = _paper_cases()
     sv = Solver(dt=1e-3, steps=400, substeps=2)
     r = simulate(cases, sv)
-    masses, spring, damper, forced, uniq, index = _pack(cases)
+    masses, spring, damper, forced, uniq, index = pack_cases(cases)
     m = 2 * sv.steps * sv.substeps + 1
     exc = np.empty((3, len(uniq), m))
     for e, u in enumerate(uniq):

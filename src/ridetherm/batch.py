@@ -50,7 +50,7 @@ from .integrate import (
 )
 from .presets import TABLE3
 from .scenario import Scenario, build, parse_scenario
-from .simulate import BatchResult, Case, Solver, simulate, summarise
+from .simulate import BatchResult, Case, Solver, pack_cases, simulate, summarise
 from .stability import precheck
 
 __all__ = [
@@ -247,21 +247,8 @@ def _shared(series: Sequence[HarmonicSeries]) -> bool:
 
 def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
     """Summaries of one group of runs with the run-vectorised kernel (or the general one)."""
-    packs = [c.chain.pack() for c in cases]
-    n = cases[0].chain.n
-    for i, c in enumerate(cases):
-        if c.chain.n != n:
-            raise InputError(f"cases[{offset + i}].chain", c.chain.n, f"{n} masses like cases[0]")
-    B = len(cases)
-    ns = max(p.spring.shape[1] for p in packs)
-    nd = max(p.damper.shape[1] for p in packs)
-    masses = np.array([p.masses for p in packs])
-    spring = np.zeros((B, n, ns))
-    damper = np.zeros((B, n, nd))
-    for b, p in enumerate(packs):
-        spring[b, :, : p.spring.shape[1]] = p.spring
-        damper[b, :, : p.damper.shape[1]] = p.damper
-    forced = np.array([p.forced for p in packs], dtype=np.int64)
+    masses, spring, damper, forced, _, _ = pack_cases(cases)
+    B, n = masses.shape
     params = pack_lanes(masses, spring, damper, forced)
     if params is None:  # beyond 3 masses / cubic springs / quadratic dampers: general kernel
         return simulate(list(cases), solver, store=False)

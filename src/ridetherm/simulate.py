@@ -124,7 +124,8 @@ class BatchResult:
         Output times [s].
     element_names, mass_names : tuple of str
     q, v : ndarray, shape (B, T, n) or None
-        Mass displacements [m] and velocities [m/s] (stored runs only).
+        Mass displacements [m] and velocities [m/s] (stored runs only). A run that failed
+        keeps zeros from its failure on: read ``success`` and ``fail_time`` first.
     power : ndarray, shape (B, T, n) or None
         Dissipated power ``P_i = F_damp,i Ḋ_i`` [W] at the output samples (eq. 9).
     q0, q0_dot, f_in : ndarray, shape (B, T) or None
@@ -229,7 +230,20 @@ def _messages(state: KernelState, names: tuple[str, ...], solver: Solver, offset
     return messages, fail_time
 
 
-def _pack(cases: Sequence[Case]):
+def pack_cases(cases: Sequence[Case]):
+    """Parameters of a batch as arrays, and which runs share an excitation.
+
+    Returns
+    -------
+    masses : ndarray, shape (B, n)
+    spring, damper : ndarray, shape (B, n, n_spring), (B, n, n_damper)
+        Zero-padded to the longest law in the batch.
+    forced : ndarray of int, shape (B,)
+    unique : list of Case
+        One case per distinct (road, force) pair of objects.
+    index : ndarray of int, shape (B,)
+        Row of ``unique`` each run uses.
+    """
     n = cases[0].chain.n
     for i, c in enumerate(cases):
         if c.chain.n != n:
@@ -292,7 +306,7 @@ def simulate(
         raise InputError("cases", 0, "at least one case")
     for c in cases:
         c.check_grid(solver)
-    masses, spring, damper, forced, uniq, index = _pack(cases)
+    masses, spring, damper, forced, uniq, index = pack_cases(cases)
     B, n = masses.shape
     E = len(uniq)
     N, k, dt, h = solver.steps, solver.substeps, solver.dt, solver.h
