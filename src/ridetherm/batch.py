@@ -441,10 +441,16 @@ class MonteCarloResult:
                 "mean_ci_low": mean - half, "mean_ci_high": mean + half,
                 "reference": ref, "reference_percentile": pct}  # fmt: skip
 
+    def paper_values(self) -> dict[str, float]:
+        """The paper's Table 3 RMS [W] per element, for a paper vehicle (else empty)."""
+        if self.scenario.vehicle.kind != "paper":
+            return {}
+        return dict(TABLE3.get(self.scenario.label, {}))
+
     def rows(self) -> list[dict[str, object]]:
         """One row per quantity and element (``montecarlo.csv``)."""
         rows: list[dict[str, object]] = []
-        paper = TABLE3.get(self.scenario.label, {}) if self.scenario.vehicle.kind == "paper" else {}
+        paper = self.paper_values()
         for quantity, unit in (("rms", "W"), ("mean", "W"), ("energy", "J")):
             st = self.statistics(quantity)
             x = getattr(self, quantity)[self.success]

@@ -122,7 +122,8 @@ def plot_sweep(r: SweepResult, *, quantity: str = "mean", title: str = "") -> Fi
 
 def plot_distribution(mc: MonteCarloResult, *, quantity: str = "rms", bins: int = 40) -> Figure:
     """Histogram of ``quantity`` over the road realisations, one panel per element, with the
-    95 % interval and the scenario's own realisation marked.
+    95 % interval, the scenario's own realisation and, for a paper vehicle, the paper's
+    Table 3 value marked (with their percentiles).
 
     Parameters
     ----------
@@ -144,6 +145,10 @@ def plot_distribution(mc: MonteCarloResult, *, quantity: str = "rms", bins: int 
         ax.axvline(st["reference"][i], color="C3", lw=1.5,
                    label=f"road.seed = {mc.scenario.road.seed} "
                    f"({st['reference_percentile'][i]:.0f} %)")  # fmt: skip
+        pv = mc.paper_values().get(mc.element_names[i]) if quantity == "rms" else None
+        if pv is not None:
+            pct = 100.0 * np.mean(x[:, i] <= pv)
+            ax.axvline(pv, color="k", lw=1.2, ls="--", label=f"paper Table 3 ({pct:.0f} %)")
         ax.set_xlabel(f"{name} [{unit}]")
         ax.set_title(mc.element_names[i], fontsize="medium", loc="left")
         ax.legend(fontsize="x-small")
