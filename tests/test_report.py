@@ -155,6 +155,7 @@ def test_report_opens_in_headless_chromium(paper_report, tmp_path):
         pytest.skip("chromium not installed: apt-get install chromium")
     _, path, text = paper_report
     n_img = text.count("<img ")
+    assert n_img == 12  # Fig. 3, 2 power, Fig. 5, Figs. 6–11, 2 multiple coherence
     base = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
             "--no-first-run", "--disable-background-networking", "--disable-component-update",
             "--disable-sync", "--enable-logging=stderr", "--v=0"]  # fmt: skip
