@@ -50,7 +50,15 @@ from .integrate import (
 )
 from .presets import TABLE3
 from .scenario import Scenario, build, parse_scenario
-from .simulate import BatchResult, Case, Solver, pack_cases, simulate, summarise
+from .simulate import (
+    BatchResult,
+    Case,
+    Solver,
+    checked_cases,
+    pack_cases,
+    simulate,
+    summarise,
+)
 from .stability import precheck
 
 __all__ = [
@@ -360,13 +368,7 @@ def simulate_summaries(
         Without time histories. A diverged run is marked (``success``, ``messages``) and the
         others are kept.
     """
-    if isinstance(cases, Case):
-        cases = [cases]
-    cases = list(cases)
-    if not cases:
-        raise InputError("cases", 0, "at least one case")
-    for c in cases:
-        c.check_grid(solver)
+    cases = checked_cases(cases, solver)
     parts = []
     for g0, part in _iter_groups(cases, solver, group):
         parts.append(part)

@@ -230,6 +230,16 @@ def _messages(state: KernelState, names: tuple[str, ...], solver: Solver, offset
     return messages, fail_time
 
 
+def checked_cases(cases: Case | Sequence[Case], solver: Solver) -> list[Case]:
+    """A batch as a non-empty list of cases, each checked against the solver's grid."""
+    cases = [cases] if isinstance(cases, Case) else list(cases)
+    if not cases:
+        raise InputError("cases", 0, "at least one case")
+    for c in cases:
+        c.check_grid(solver)
+    return cases
+
+
 def pack_cases(cases: Sequence[Case]):
     """Parameters of a batch as arrays, and which runs share an excitation.
 
@@ -299,13 +309,7 @@ def simulate(
     -------
     BatchResult
     """
-    if isinstance(cases, Case):
-        cases = [cases]
-    cases = list(cases)
-    if not cases:
-        raise InputError("cases", 0, "at least one case")
-    for c in cases:
-        c.check_grid(solver)
+    cases = checked_cases(cases, solver)
     masses, spring, damper, forced, uniq, index = pack_cases(cases)
     B, n = masses.shape
     E = len(uniq)
