@@ -43,8 +43,10 @@ from .errors import InputError
 from .excitation.harmonic import HarmonicSeries
 from .excitation.road import random_phases
 from .integrate import (
+    LANES,
     STATUS_OK,
     KernelState,
+    lane_groups,
     pack_lanes,
     rk4_lanes,
 )
@@ -195,9 +197,11 @@ class _Synth:
             self.families.append((2.0 * np.pi * s0.frequencies, np.asarray(cols), coef, whole))
 
     def sample(self, t0: float, hh: float, m: int) -> tuple[np.ndarray, np.ndarray]:
-        """Value and rate at ``t0 + j hh``, ``j = 0 … m-1``: two arrays of shape (m, n)."""
-        full = len(self.families) == 1 and self.families[0][3]
-        out = np.empty((2 * m, self.n)) if full else np.zeros((2 * m, self.n))
+        """Value and rate at ``t0 + j hh``, ``j = 0 … m-1``: two arrays of shape (1, m, W),
+        ``W >= n`` the run count rounded up to whole lane groups (the padding is zero), the
+        layout :func:`ridetherm.integrate.rk4_lanes` reads without a copy."""
+        W = lane_groups(self.n) * LANES
+        out = np.zeros((2 * m, W))
         for w, cols, coef, whole in self.families:
             K = w.shape[0]
             basis = np.empty((2 * m, 2 * K))
@@ -206,11 +210,11 @@ class _Synth:
             basis[:m, :K], basis[:m, K:] = s, c
             np.multiply(c, w, out=basis[m:, :K])
             np.multiply(s, -w, out=basis[m:, K:])
-            if whole:
+            if whole and W == self.n:
                 _matmul_rows(basis, coef, out)
             else:
                 out[:, cols] = basis @ coef
-        return out[:m], out[m:]
+        return out[None, :m], out[None, m:]
 
 
 def _blocked_sample(series: HarmonicSeries, t0: float, hh: float, m: int):
@@ -273,8 +277,8 @@ def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
         q0_start, q0d_start = (np.full(B, x[0]) for x in road0.sample(0.0, h, 1))
         q0_end = np.full(B, road0.sample(N * dt, h, 1)[0][0])
     else:
-        q0_start, q0d_start = (x[0] for x in road_s.sample(0.0, h, 1))
-        q0_end = road_s.sample(N * dt, h, 1)[0][0]
+        q0_start, q0d_start = (x[0, 0, :B] for x in road_s.sample(0.0, h, 1))
+        q0_end = road_s.sample(N * dt, h, 1)[0][0, 0, :B]
     # t = 0: zero state, so only the tyre moves relative to the road (as in simulate)
     v_start = np.zeros((B, n))
     v_start[:, 0] = -q0d_start
@@ -294,11 +298,11 @@ def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
         t0, hh = s0 * dt, 0.5 * h
         with _one_blas_thread():  # synthesis and kernel take turns on the cores
             if one_road:
-                q0, q0d = (x[:, None] for x in _blocked_sample(road0, t0, hh, m))
+                q0, q0d = _blocked_sample(road0, t0, hh, m)
             else:
                 q0, q0d = road_s.sample(t0, hh, m)
             if one_force:
-                fin = _blocked_sample(force0, t0, hh, m)[0][:, None]
+                fin = _blocked_sample(force0, t0, hh, m)[0]
             else:
                 fin = force_s.sample(t0, hh, m)[0]
         rk4_lanes(params, (q0, q0d, fin), h, nc, k, s0, (solver.max_deflection, solver.max_rate),

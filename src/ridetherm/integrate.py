@@ -44,6 +44,9 @@ __all__ = [
     "STATUS_NONFINITE",
     "STATUS_OK",
     "KernelState",
+    "lane_groups",
+    "lane_layout",
+    "lane_topology",
     "pack_lanes",
     "rk4_kernel",
     "rk4_lanes",
@@ -347,22 +350,62 @@ _C = LANES
 #: Packed per-run parameters: 1/m (3), spring k_{i,1..3} (9), damper c_{i,1..2} (6),
 #: forced-mass weights (3), element-check weights (3).
 _NPAR = 24
-# offsets (in units of LANES) into the flat local buffer
+# offsets (in rows of LANES) into the flat local buffer
 _Y = 0  # q1 q2 q3 v1 v2 v3
 _A = 6  # W E1 E2 E3
 _P = 10  # parameters (_NPAR)
 _X = _P + _NPAR  # excitation at j, j+1, j+2: (q0, q̇0, F_in) × 3
 _SP = _X + 9  # Σ P_i, Σ P_i²
 _BAD = _SP + 6
-_NV = _BAD + 1
+_T = _BAD + 1  # trial state of the next stage (6)
+_S = _T + 6  # running stage sum k1 + 2 k2 + 2 k3 (10)
+_NV = _S + 10
+#: Chain layouts the lane kernel is specialised for (compile-time constants).
+#: ``_TOPO_PAPER``: three masses, the force on the top one (eqs. 1–3), every element real;
+#: ``_TOPO_ANY``: any chain of up to three masses, through the weights of :func:`pack_lanes`.
+_TOPO_ANY = 0
+_TOPO_PAPER = 1
 # contraction to FMA only: NaN and inf keep their meaning (divergence detection needs them)
 _FM = {"contract"}
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_f(q1, q2, q3, v1, v2, v3, q0, q0d, fin, im1, im2, im3, k11, k12, k13, k21, k22, k23,
-            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3):  # fmt: skip
-    """Derivative of the extended state of one run (eqs. 1–3 and 9), as :func:`_deriv`."""
+def _lane_f(w, r, src, X, topo):  # pragma: no cover - compiled
+    """Derivative of the extended state of lane ``r`` (eqs. 1–3 and 9), as :func:`_deriv`,
+    at the state in buffer rows ``src`` and the excitation at offset ``X``, and the
+    deflections and rates it is built from.
+
+    With ``topo == _TOPO_PAPER`` the force acts on the top mass (``fw = 0, 0, 1``, not read).
+    """
+    C = _C
+    P = _P * C
+    q1 = w[(src + 0) * C + r]
+    q2 = w[(src + 1) * C + r]
+    q3 = w[(src + 2) * C + r]
+    v1 = w[(src + 3) * C + r]
+    v2 = w[(src + 4) * C + r]
+    v3 = w[(src + 5) * C + r]
+    q0 = w[X + 0 * C + r]
+    q0d = w[X + 1 * C + r]
+    fin = w[X + 2 * C + r]
+    im1 = w[P + 0 * C + r]
+    im2 = w[P + 1 * C + r]
+    im3 = w[P + 2 * C + r]
+    k11 = w[P + 3 * C + r]
+    k12 = w[P + 4 * C + r]
+    k13 = w[P + 5 * C + r]
+    k21 = w[P + 6 * C + r]
+    k22 = w[P + 7 * C + r]
+    k23 = w[P + 8 * C + r]
+    k31 = w[P + 9 * C + r]
+    k32 = w[P + 10 * C + r]
+    k33 = w[P + 11 * C + r]
+    c11 = w[P + 12 * C + r]
+    c12 = w[P + 13 * C + r]
+    c21 = w[P + 14 * C + r]
+    c22 = w[P + 15 * C + r]
+    c31 = w[P + 16 * C + r]
+    c32 = w[P + 17 * C + r]
     D1 = q1 - q0
     V1 = v1 - q0d
     D2 = q2 - q1
@@ -377,146 +420,174 @@ def _lane_f(q1, q2, q3, v1, v2, v3, q0, q0d, fin, im1, im2, im3, k11, k12, k13, 
     F1 = ((k13 * D1 + k12) * D1 + k11) * D1 + fd1
     F2 = ((k23 * D2 + k22) * D2 + k21) * D2 + fd2
     F3 = ((k33 * D3 + k32) * D3 + k31) * D3 + fd3
-    a1 = (F2 - F1 + fw1 * fin) * im1
-    a2 = (F3 - F2 + fw2 * fin) * im2
-    a3 = (-F3 + fw3 * fin) * im3
-    dW = -F1 * q0d + fin * (fw1 * v1 + fw2 * v2 + fw3 * v3)
-    return v1, v2, v3, a1, a2, a3, dW, fd1 * V1, fd2 * V2, fd3 * V3
-
-
-@nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_step(w, nl, h, output, bound_d, bound_v):  # pragma: no cover - compiled
-    """One RK4 step (four stages, same arithmetic as :func:`_rk4_chunk`) for lanes 0 … nl-1.
-
-    Everything of a lane is read once and kept in registers through the four stages; the
-    loop over lanes is the one the compiler vectorises. With ``output`` the power at the new
-    state is added to the sums and each lane's divergence flag set; returns the number of
-    flagged lanes.
-    """
-    if output:
-        return _lane_loop(w, nl, h, True, bound_d, bound_v)
-    return _lane_loop(w, nl, h, False, bound_d, bound_v)
-
-
-@nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_loop(w, nl, h, output, bound_d, bound_v):  # pragma: no cover - compiled
-    C = _C
-    P = _P * C
-    X = _X * C
-    hh = 0.5 * h
-    h6 = h / 6.0
-    nbad = 0
-    for r in range(nl):
-        im1 = w[P + 0 * C + r]
-        im2 = w[P + 1 * C + r]
-        im3 = w[P + 2 * C + r]
-        k11 = w[P + 3 * C + r]
-        k12 = w[P + 4 * C + r]
-        k13 = w[P + 5 * C + r]
-        k21 = w[P + 6 * C + r]
-        k22 = w[P + 7 * C + r]
-        k23 = w[P + 8 * C + r]
-        k31 = w[P + 9 * C + r]
-        k32 = w[P + 10 * C + r]
-        k33 = w[P + 11 * C + r]
-        c11 = w[P + 12 * C + r]
-        c12 = w[P + 13 * C + r]
-        c21 = w[P + 14 * C + r]
-        c22 = w[P + 15 * C + r]
-        c31 = w[P + 16 * C + r]
-        c32 = w[P + 17 * C + r]
+    if topo == _TOPO_PAPER:
+        a1 = (F2 - F1) * im1
+        a2 = (F3 - F2) * im2
+        a3 = (fin - F3) * im3
+        dW = fin * v3 - F1 * q0d
+    else:
         fw1 = w[P + 18 * C + r]
         fw2 = w[P + 19 * C + r]
         fw3 = w[P + 20 * C + r]
-        y0 = w[0 * C + r]
-        y1 = w[1 * C + r]
-        y2 = w[2 * C + r]
-        y3 = w[3 * C + r]
-        y4 = w[4 * C + r]
-        y5 = w[5 * C + r]
-        xq0 = w[X + 0 * C + r]
-        xv0 = w[X + 1 * C + r]
-        xf0 = w[X + 2 * C + r]
-        xq1 = w[X + 3 * C + r]
-        xv1 = w[X + 4 * C + r]
-        xf1 = w[X + 5 * C + r]
-        xq2 = w[X + 6 * C + r]
-        xv2 = w[X + 7 * C + r]
-        xf2 = w[X + 8 * C + r]
-        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9 = _lane_f(
-            y0, y1, y2, y3, y4, y5, xq0, xv0, xf0, im1, im2, im3, k11, k12, k13, k21, k22, k23,
-            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
-        b0, b1, b2, b3, b4, b5, b6, b7, b8, b9 = _lane_f(
-            y0 + hh * a0, y1 + hh * a1, y2 + hh * a2, y3 + hh * a3, y4 + hh * a4, y5 + hh * a5,
-            xq1, xv1, xf1, im1, im2, im3, k11, k12, k13, k21, k22, k23,
-            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
-        c0, c1, c2, c3, c4, c5, c6, c7, c8, c9 = _lane_f(
-            y0 + hh * b0, y1 + hh * b1, y2 + hh * b2, y3 + hh * b3, y4 + hh * b4, y5 + hh * b5,
-            xq1, xv1, xf1, im1, im2, im3, k11, k12, k13, k21, k22, k23,
-            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
-        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9 = _lane_f(
-            y0 + h * c0, y1 + h * c1, y2 + h * c2, y3 + h * c3, y4 + h * c4, y5 + h * c5,
-            xq2, xv2, xf2, im1, im2, im3, k11, k12, k13, k21, k22, k23,
-            k31, k32, k33, c11, c12, c21, c22, c31, c32, fw1, fw2, fw3)  # fmt: skip
-        y0 = y0 + h6 * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
-        y1 = y1 + h6 * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
-        y2 = y2 + h6 * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
-        y3 = y3 + h6 * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
-        y4 = y4 + h6 * (a4 + 2.0 * b4 + 2.0 * c4 + d4)
-        y5 = y5 + h6 * (a5 + 2.0 * b5 + 2.0 * c5 + d5)
-        w[0 * C + r] = y0
-        w[1 * C + r] = y1
-        w[2 * C + r] = y2
-        w[3 * C + r] = y3
-        w[4 * C + r] = y4
-        w[5 * C + r] = y5
-        w[(_A + 0) * C + r] += h6 * (a6 + 2.0 * b6 + 2.0 * c6 + d6)
-        w[(_A + 1) * C + r] += h6 * (a7 + 2.0 * b7 + 2.0 * c7 + d7)
-        w[(_A + 2) * C + r] += h6 * (a8 + 2.0 * b8 + 2.0 * c8 + d8)
-        w[(_A + 3) * C + r] += h6 * (a9 + 2.0 * b9 + 2.0 * c9 + d9)
-        if not output:
-            continue
-        # output sample at the end of the step: power (eq. 9), its sums, divergence flag
-        D1 = y0 - xq2
-        V1 = y3 - xv2
+        a1 = (F2 - F1 + fw1 * fin) * im1
+        a2 = (F3 - F2 + fw2 * fin) * im2
+        a3 = (-F3 + fw3 * fin) * im3
+        dW = -F1 * q0d + fin * (fw1 * v1 + fw2 * v2 + fw3 * v3)
+    return (v1, v2, v3, a1, a2, a3, dW, fd1 * V1, fd2 * V2, fd3 * V3,
+            D1, V1, D2, V2, D3, V3)  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_sample(w, r, P1, P2, P3, D1, V1, D2, V2, D3, V3, bd, bv, topo):  # pragma: no cover
+    """Add one output sample's power (eq. 9) to the sums of lane ``r``; True if it is within
+    the bounds (NaN compares false, so a non-finite lane fails too; bounds are finite)."""
+    C = _C
+    w[(_SP + 0) * C + r] += P1
+    w[(_SP + 1) * C + r] += P2
+    w[(_SP + 2) * C + r] += P3
+    w[(_SP + 3) * C + r] += P1 * P1
+    w[(_SP + 4) * C + r] += P2 * P2
+    w[(_SP + 5) * C + r] += P3 * P3
+    if topo != _TOPO_PAPER:  # elements of dummy masses are not checked
+        e2 = w[(_P + 22) * C + r]
+        e3 = w[(_P + 23) * C + r]
+        D2 *= e2
+        V2 *= e2
+        D3 *= e3
+        V3 *= e3
+    return (
+        (abs(D1) <= bd)
+        & (abs(V1) <= bv)
+        & (abs(D2) <= bd)
+        & (abs(V2) <= bv)
+        & (abs(D3) <= bd)
+        & (abs(V3) <= bv)
+    )
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_stage(w, nl, ht, stage, src, xo, topo, output, bound_d, bound_v):  # pragma: no cover
+    """One RK4 stage for lanes 0 … nl-1: the derivative at the state in rows ``src`` and the
+    excitation rows ``_X + xo``, added to the running stage sum; stages 0–2 write the next
+    trial state ``y + ht k``, stage 3 the new state. Arithmetic as :func:`_rk4_chunk`.
+
+    Each stage is its own loop over the lanes (the loop the compiler vectorises): its body
+    fits the registers and the out-of-order window, so neighbouring lanes overlap instead of
+    waiting on the chain of four dependent stages. With ``output`` (stage 0 only) the state
+    is the sample at the end of the previous step: its power — the stage's own ``Ḋ F_d`` —
+    goes to the sums and lanes out of bounds are flagged; returns how many.
+    """
+    C = _C
+    X = (_X + xo) * C
+    h6 = ht / 6.0  # used by the last stage, where ht = h
+    nbad = 0
+    for r in range(nl):
+        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, D1, V1, D2, V2, D3, V3 = _lane_f(w, r, src, X, topo)
+        if output:
+            ok = _lane_sample(w, r, a7, a8, a9, D1, V1, D2, V2, D3, V3, bound_d, bound_v, topo)
+            w[_BAD * C + r] = 0.0 if ok else 1.0
+            # an integer count: a floating-point reduction would keep the loop from vectorising
+            nbad += 0 if ok else 1
+        if stage == 0:
+            s0, s1, s2, s3, s4, s5, s6, s7, s8, s9 = a0, a1, a2, a3, a4, a5, a6, a7, a8, a9
+        else:
+            # k1 + 2 k2 + 2 k3 + k4, summed in this order
+            g = 2.0 if stage < 3 else 1.0
+            s0 = w[(_S + 0) * C + r] + g * a0
+            s1 = w[(_S + 1) * C + r] + g * a1
+            s2 = w[(_S + 2) * C + r] + g * a2
+            s3 = w[(_S + 3) * C + r] + g * a3
+            s4 = w[(_S + 4) * C + r] + g * a4
+            s5 = w[(_S + 5) * C + r] + g * a5
+            s6 = w[(_S + 6) * C + r] + g * a6
+            s7 = w[(_S + 7) * C + r] + g * a7
+            s8 = w[(_S + 8) * C + r] + g * a8
+            s9 = w[(_S + 9) * C + r] + g * a9
+        if stage < 3:
+            w[(_S + 0) * C + r] = s0
+            w[(_S + 1) * C + r] = s1
+            w[(_S + 2) * C + r] = s2
+            w[(_S + 3) * C + r] = s3
+            w[(_S + 4) * C + r] = s4
+            w[(_S + 5) * C + r] = s5
+            w[(_S + 6) * C + r] = s6
+            w[(_S + 7) * C + r] = s7
+            w[(_S + 8) * C + r] = s8
+            w[(_S + 9) * C + r] = s9
+            w[(_T + 0) * C + r] = w[(_Y + 0) * C + r] + ht * a0
+            w[(_T + 1) * C + r] = w[(_Y + 1) * C + r] + ht * a1
+            w[(_T + 2) * C + r] = w[(_Y + 2) * C + r] + ht * a2
+            w[(_T + 3) * C + r] = w[(_Y + 3) * C + r] + ht * a3
+            w[(_T + 4) * C + r] = w[(_Y + 4) * C + r] + ht * a4
+            w[(_T + 5) * C + r] = w[(_Y + 5) * C + r] + ht * a5
+        else:
+            w[(_Y + 0) * C + r] += h6 * s0
+            w[(_Y + 1) * C + r] += h6 * s1
+            w[(_Y + 2) * C + r] += h6 * s2
+            w[(_Y + 3) * C + r] += h6 * s3
+            w[(_Y + 4) * C + r] += h6 * s4
+            w[(_Y + 5) * C + r] += h6 * s5
+            w[(_A + 0) * C + r] += h6 * s6
+            w[(_A + 1) * C + r] += h6 * s7
+            w[(_A + 2) * C + r] += h6 * s8
+            w[(_A + 3) * C + r] += h6 * s9
+    return nbad
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_step(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - compiled
+    """One RK4 step for lanes 0 … nl-1 (four stage loops). ``output``: the state it starts
+    from is an output sample (see :func:`_lane_stage`); returns the number of flagged lanes."""
+    hh = 0.5 * h
+    if output:
+        nbad = _lane_stage(w, nl, hh, 0, _Y, 0, topo, True, bound_d, bound_v)
+    else:
+        nbad = _lane_stage(w, nl, hh, 0, _Y, 0, topo, False, bound_d, bound_v)
+    _lane_stage(w, nl, hh, 1, _T, 3, topo, False, bound_d, bound_v)
+    _lane_stage(w, nl, h, 2, _T, 3, topo, False, bound_d, bound_v)
+    _lane_stage(w, nl, h, 3, _T, 6, topo, False, bound_d, bound_v)
+    return nbad
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_output(w, nl, topo, bound_d, bound_v):  # pragma: no cover - compiled
+    """The output sample at the end of a chunk's last step (rows ``_Y``, excitation row 6):
+    its power to the sums, out-of-bounds lanes flagged; returns how many."""
+    C = _C
+    P = _P * C
+    X = (_X + 6) * C
+    nbad = 0
+    for r in range(nl):
+        y0 = w[(_Y + 0) * C + r]
+        y1 = w[(_Y + 1) * C + r]
+        y2 = w[(_Y + 2) * C + r]
+        y3 = w[(_Y + 3) * C + r]
+        y4 = w[(_Y + 4) * C + r]
+        y5 = w[(_Y + 5) * C + r]
+        D1 = y0 - w[X + 0 * C + r]
+        V1 = y3 - w[X + 1 * C + r]
         D2 = y1 - y0
         V2 = y4 - y3
         D3 = y2 - y1
         V3 = y5 - y4
-        P1 = (c12 * abs(V1) + c11) * V1 * V1
-        P2 = (c22 * abs(V2) + c21) * V2 * V2
-        P3 = (c32 * abs(V3) + c31) * V3 * V3
-        w[(_SP + 0) * C + r] += P1
-        w[(_SP + 1) * C + r] += P2
-        w[(_SP + 2) * C + r] += P3
-        w[(_SP + 3) * C + r] += P1 * P1
-        w[(_SP + 4) * C + r] += P2 * P2
-        w[(_SP + 5) * C + r] += P3 * P3
-        # NaN compares false, so a non-finite lane is flagged too (bounds are finite here)
-        e2 = w[P + 22 * C + r]
-        e3 = w[P + 23 * C + r]
-        ok = (
-            (abs(D1) <= bound_d)
-            & (abs(V1) <= bound_v)
-            & (abs(D2 * e2) <= bound_d)
-            & (abs(V2 * e2) <= bound_v)
-            & (abs(D3 * e3) <= bound_d)
-            & (abs(V3 * e3) <= bound_v)
-        )
+        P1 = (w[P + 13 * C + r] * abs(V1) + w[P + 12 * C + r]) * V1 * V1
+        P2 = (w[P + 15 * C + r] * abs(V2) + w[P + 14 * C + r]) * V2 * V2
+        P3 = (w[P + 17 * C + r] * abs(V3) + w[P + 16 * C + r]) * V3 * V3
+        ok = _lane_sample(w, r, P1, P2, P3, D1, V1, D2, V2, D3, V3, bound_d, bound_v, topo)
         w[_BAD * C + r] = 0.0 if ok else 1.0
-        # an integer count: a floating-point reduction would keep this loop from vectorising
         nbad += 0 if ok else 1
     return nbad
 
 
 @nb.njit(cache=True)
-def _lane_classify(w, r, n_el, bound_d, bound_v):  # pragma: no cover - compiled
-    """First failing element of lane ``r`` and the kind of failure (as :func:`_rk4_chunk`)."""
+def _lane_classify(w, r, n_el, bound_d, bound_v, xo):  # pragma: no cover - compiled
+    """First failing element of lane ``r`` (state rows ``_Y``, excitation rows ``_X + xo``)
+    and the kind of failure (as :func:`_rk4_chunk`)."""
     C = _C
     for i in range(n_el):
         if i == 0:
-            D = w[(_Y + 0) * C + r] - w[(_X + 6) * C + r]
-            V = w[(_Y + 3) * C + r] - w[(_X + 7) * C + r]
+            D = w[(_Y + 0) * C + r] - w[(_X + xo) * C + r]
+            V = w[(_Y + 3) * C + r] - w[(_X + xo + 1) * C + r]
         else:
             D = w[(_Y + i) * C + r] - w[(_Y + i - 1) * C + r]
             V = w[(_Y + 3 + i) * C + r] - w[(_Y + 2 + i) * C + r]
@@ -529,15 +600,44 @@ def _lane_classify(w, r, n_el, bound_d, bound_v):  # pragma: no cover - compiled
 
 @nb.njit(cache=True)
 def _lane_retire(w, r):  # pragma: no cover - compiled
-    """Park a failed lane: zero state, integrals and element laws, so it stays at rest and is
-    not flagged again."""
+    """Park a failed lane: state, integrals, stage values, element laws and 1/m zeroed, so
+    it stays exactly at rest (whatever the force) and is not flagged again; its power sums
+    are kept as they were."""
     C = _C
-    for v in range(_P):
-        w[v * C + r] = 0.0
-    for p in range(_NPAR):
-        w[(_P + p) * C + r] = 0.0
-    for p in range(3):
-        w[(_P + p) * C + r] = 1.0  # 1/m
+    for v in range(_NV):
+        if v < _X or v >= _BAD:  # not the excitation rows or the sums
+            w[v * C + r] = 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _lanes_fill(w, exc, g, j, row, nl):  # pragma: no cover - compiled
+    """Excitation sample ``j`` into buffer row ``row``: shared (one column) or per lane."""
+    C = _C
+    if exc.shape[0] == 1 and exc.shape[2] == 1:
+        x = exc[0, j, 0]
+        for r in range(nl):
+            w[row * C + r] = x
+    else:
+        W = exc.shape[2]
+        e = exc[(g * C) // W, j]  # a contiguous row holding the group's lanes
+        o = (g * C) % W
+        for r in range(nl):
+            w[row * C + r] = e[o + r]
+
+
+@nb.njit(cache=True, inline="always")
+def _lanes_fail(
+    w, nl, b0, n_el, bound_d, bound_v, xo, step, status, fail_step, fail_element
+):  # pragma: no cover
+    """Record and park the lanes flagged at output step ``step``."""
+    for r in range(nl):
+        b = b0 + r
+        if w[_BAD * _C + r] != 0.0 and status[b] == 0:
+            el, kind = _lane_classify(w, r, n_el, bound_d, bound_v, xo)
+            status[b] = kind
+            fail_step[b] = step
+            fail_element[b] = el
+            _lane_retire(w, r)
 
 
 @nb.njit(cache=True, parallel=True, fastmath=_FM)
@@ -546,8 +646,7 @@ def _lanes_chunk(
     exc_q0,
     exc_q0d,
     exc_fin,
-    shared_road,
-    shared_force,
+    topo,
     h,
     n_out,
     substeps,
@@ -587,37 +686,26 @@ def _lanes_chunk(
             for sub in range(substeps):
                 j = 2 * (s * substeps + sub)
                 for jj in range(3):
-                    # 1-D rows give contiguous loads (2-D indexing here compiles to gathers)
-                    rq = exc_q0[j + jj]
-                    rv = exc_q0d[j + jj]
-                    rf = exc_fin[j + jj]
-                    if shared_road:
-                        x0 = rq[0]
-                        x1 = rv[0]
-                        for r in range(nl):
-                            w[(_X + 3 * jj) * C + r] = x0
-                            w[(_X + 3 * jj + 1) * C + r] = x1
-                    else:
-                        for r in range(nl):
-                            w[(_X + 3 * jj) * C + r] = rq[b0 + r]
-                            w[(_X + 3 * jj + 1) * C + r] = rv[b0 + r]
-                    if shared_force:
-                        x2 = rf[0]
-                        for r in range(nl):
-                            w[(_X + 3 * jj + 2) * C + r] = x2
-                    else:
-                        for r in range(nl):
-                            w[(_X + 3 * jj + 2) * C + r] = rf[b0 + r]
-                nbad = _lane_step(w, nl, h, sub == substeps - 1, bound_d, bound_v)
-            if nbad > 0:
-                for r in range(nl):
-                    b = b0 + r
-                    if w[_BAD * C + r] != 0.0 and status[b] == 0:
-                        el, kind = _lane_classify(w, r, n_el, bound_d, bound_v)
-                        status[b] = kind
-                        fail_step[b] = step0 + s + 1
-                        fail_element[b] = el
-                        _lane_retire(w, r)
+                    _lanes_fill(w, exc_q0, g, j + jj, _X + 3 * jj, nl)
+                    _lanes_fill(w, exc_q0d, g, j + jj, _X + 3 * jj + 1, nl)
+                    _lanes_fill(w, exc_fin, g, j + jj, _X + 3 * jj + 2, nl)
+                # the step starts from the output sample of step s - 1 (within this chunk)
+                out = sub == 0 and s > 0
+                if topo == _TOPO_PAPER:
+                    nbad = _lane_step(w, nl, h, _TOPO_PAPER, out, bound_d, bound_v)
+                else:
+                    nbad = _lane_step(w, nl, h, _TOPO_ANY, out, bound_d, bound_v)
+                if nbad > 0:
+                    _lanes_fail(w, nl, b0, n_el, bound_d, bound_v, 0, step0 + s, status,
+                                fail_step, fail_element)  # fmt: skip
+        # the chunk's last output sample
+        if topo == _TOPO_PAPER:
+            nbad = _lane_output(w, nl, _TOPO_PAPER, bound_d, bound_v)
+        else:
+            nbad = _lane_output(w, nl, _TOPO_ANY, bound_d, bound_v)
+        if nbad > 0:
+            _lanes_fail(w, nl, b0, n_el, bound_d, bound_v, 6, step0 + n_out, status, fail_step,
+                        fail_element)  # fmt: skip
         for r in range(nl):
             b = b0 + r
             for v in range(6):
@@ -682,10 +770,14 @@ def rk4_lanes(
     ----------
     params : ndarray, shape (B, 24)
         From :func:`pack_lanes`.
-    exc : tuple of ndarray, each shape (2 n_out substeps + 1, B) or (…, 1)
-        ``q0`` [m], ``q̇0`` [m/s], ``F_in`` [N] on the half-step grid of this chunk, one column
-        per run — or a single column shared by every run (the road pair and the force each
-        on its own: a design sweep shares both, a Monte Carlo over the road the force).
+    exc : tuple of ndarray
+        ``q0`` [m], ``q̇0`` [m/s], ``F_in`` [N] on the half-step grid of this chunk
+        (``m = 2 n_out substeps + 1`` samples), each on its own either shared by every run —
+        shape (m,), (m, 1) or (1, m, 1) — or per run: shape (m, B), or the kernel's own
+        layout (ceil(B / W), m, W) of :func:`lane_layout` (run ``b`` at ``[b // W, :,
+        b % W]``, ``W`` a multiple of :data:`LANES`), which it reads without a copy. A
+        design sweep shares all three; a Monte Carlo over the road shares the force. ``q0``
+        and ``q̇0`` go together.
     h : float
         Internal step [s].
     n_out, substeps, step0 : int
@@ -698,20 +790,59 @@ def rk4_lanes(
         Built with ``KernelState.zeros(B, 3)``; updated in place.
     """
     big = np.finfo(float).max
-    q0, q0d, fin = (np.ascontiguousarray(a, dtype=float) for a in exc)
     B = params.shape[0]
-    for name, a in (("q0", q0), ("q0_dot", q0d), ("f_in", fin)):
-        if a.shape[1] not in (1, B) or a.shape[0] != 2 * n_out * substeps + 1:
-            raise ValueError(f"excitation {name} has shape {a.shape}: need "
-                             f"({2 * n_out * substeps + 1}, 1 or {B})")  # fmt: skip
-    if q0.shape[1] != q0d.shape[1]:
-        raise ValueError("q0 and q0_dot need the same number of columns")
+    m = 2 * n_out * substeps + 1
+    arrs = [_as_lanes(a, name, B, m) for name, a in zip(("q0", "q0_dot", "f_in"), exc, strict=True)]
+    if arrs[0].shape[0] != arrs[1].shape[0]:
+        raise ValueError("q0 and q0_dot must both be shared or both per run")
     _lanes_chunk(
-        params, q0, q0d, fin, q0.shape[1] == 1, fin.shape[1] == 1, float(h), int(n_out),
+        params, arrs[0], arrs[1], arrs[2], lane_topology(params), float(h), int(n_out),
         int(substeps), int(step0), min(float(bounds[0]), big), min(float(bounds[1]), big),
         int(n_elements), state.y, state.acc, state.sum_p, state.sum_p2, state.status,
         state.fail_step, state.fail_element,
     )  # fmt: skip
+
+
+def lane_groups(B: int) -> int:
+    """Number of lane groups of a batch of ``B`` runs (:data:`LANES` runs each)."""
+    return -(-B // LANES)
+
+
+def lane_layout(a: np.ndarray, width: int = LANES) -> np.ndarray:
+    """Per-run samples of shape (m, B) in the kernel's layout (ceil(B / width), m, width):
+    run ``b`` at ``[b // width, :, b % width]``, zero-padded; ``width`` a multiple of
+    :data:`LANES`."""
+    m, B = a.shape
+    G = -(-B // width)
+    out = np.zeros((G, width, m))
+    out.reshape(-1, m)[:B] = a.T
+    return np.ascontiguousarray(out.transpose(0, 2, 1))
+
+
+def _as_lanes(a: np.ndarray, name: str, B: int, m: int) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 3 and a.shape[1] == m:
+        W = a.shape[2]
+        if a.shape == (1, m, 1) or (W % LANES == 0 and a.shape[0] == -(-B // W)):
+            return np.ascontiguousarray(a)
+    elif a.ndim == 1 and a.shape[0] == m:
+        return np.ascontiguousarray(a.reshape(1, m, 1))
+    elif a.ndim == 2 and a.shape[0] == m and a.shape[1] == 1:
+        return np.ascontiguousarray(a.reshape(1, m, 1))
+    elif a.ndim == 2 and a.shape == (m, B):
+        if B % LANES == 0:  # already the layout with W = B
+            return np.ascontiguousarray(a).reshape(1, m, B)
+        return lane_layout(a)
+    raise ValueError(f"excitation {name} has shape {a.shape}: need ({m},), ({m}, 1), "
+                     f"({m}, {B}) or (ceil({B} / W), {m}, W) with W a multiple of "
+                     f"{LANES}")  # fmt: skip
+
+
+def lane_topology(params: np.ndarray) -> int:
+    """The specialisation of the lane kernel these packed chains take: the paper's layout
+    (three real masses, force on the top one) or the general weighted form."""
+    paper = np.all(params[:, 18:21] == (0.0, 0.0, 1.0)) and np.all(params[:, 21:24] == 1.0)
+    return _TOPO_PAPER if paper else _TOPO_ANY
 
 
 # --- NumPy reference --------------------------------------------------------------------------
