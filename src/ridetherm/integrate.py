@@ -466,117 +466,116 @@ def _lane_sample(w, r, P1, P2, P3, D1, V1, D2, V2, D3, V3, bd, bv, topo):  # pra
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_stage(w, nl, ht, stage, src, xo, topo, output, bound_d, bound_v):  # pragma: no cover
-    """One RK4 stage for lanes 0 … nl-1: the derivative at the state in rows ``src`` and the
-    excitation rows ``_X + xo``, added to the running stage sum; stages 0–2 write the next
+def _lane_body(w, r, ht, stage, src, X, topo, output, bound_d, bound_v):  # pragma: no cover
+    """One RK4 stage of lane ``r``: the derivative at the state in rows ``src`` and the
+    excitation at offset ``X``, added to the running stage sum; stages 0–2 write the next
     trial state ``y + ht k``, stage 3 the new state. Arithmetic as :func:`_rk4_chunk`.
+
+    With ``output`` (stage 0 only) the state is an output sample: its power — the stage's
+    own ``Ḋ F_d`` — goes to the sums and the lane is flagged if out of bounds; returns 1 if
+    flagged.
+    """
+    C = _C
+    h6 = ht / 6.0  # used by the last stage, where ht = h
+    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, D1, V1, D2, V2, D3, V3 = _lane_f(w, r, src, X, topo)
+    bad = 0
+    if output:
+        ok = _lane_sample(w, r, a7, a8, a9, D1, V1, D2, V2, D3, V3, bound_d, bound_v, topo)
+        w[_BAD * C + r] = 0.0 if ok else 1.0
+        # an integer count: a floating-point reduction would keep the loop from vectorising
+        bad = 0 if ok else 1
+    if stage == 0:
+        s0, s1, s2, s3, s4, s5, s6, s7, s8, s9 = a0, a1, a2, a3, a4, a5, a6, a7, a8, a9
+    else:
+        # k1 + 2 k2 + 2 k3 + k4, summed in this order
+        g = 2.0 if stage < 3 else 1.0
+        s0 = w[(_S + 0) * C + r] + g * a0
+        s1 = w[(_S + 1) * C + r] + g * a1
+        s2 = w[(_S + 2) * C + r] + g * a2
+        s3 = w[(_S + 3) * C + r] + g * a3
+        s4 = w[(_S + 4) * C + r] + g * a4
+        s5 = w[(_S + 5) * C + r] + g * a5
+        s6 = w[(_S + 6) * C + r] + g * a6
+        s7 = w[(_S + 7) * C + r] + g * a7
+        s8 = w[(_S + 8) * C + r] + g * a8
+        s9 = w[(_S + 9) * C + r] + g * a9
+    if stage < 3:
+        w[(_S + 0) * C + r] = s0
+        w[(_S + 1) * C + r] = s1
+        w[(_S + 2) * C + r] = s2
+        w[(_S + 3) * C + r] = s3
+        w[(_S + 4) * C + r] = s4
+        w[(_S + 5) * C + r] = s5
+        w[(_S + 6) * C + r] = s6
+        w[(_S + 7) * C + r] = s7
+        w[(_S + 8) * C + r] = s8
+        w[(_S + 9) * C + r] = s9
+        w[(_T + 0) * C + r] = w[(_Y + 0) * C + r] + ht * a0
+        w[(_T + 1) * C + r] = w[(_Y + 1) * C + r] + ht * a1
+        w[(_T + 2) * C + r] = w[(_Y + 2) * C + r] + ht * a2
+        w[(_T + 3) * C + r] = w[(_Y + 3) * C + r] + ht * a3
+        w[(_T + 4) * C + r] = w[(_Y + 4) * C + r] + ht * a4
+        w[(_T + 5) * C + r] = w[(_Y + 5) * C + r] + ht * a5
+    else:
+        w[(_Y + 0) * C + r] += h6 * s0
+        w[(_Y + 1) * C + r] += h6 * s1
+        w[(_Y + 2) * C + r] += h6 * s2
+        w[(_Y + 3) * C + r] += h6 * s3
+        w[(_Y + 4) * C + r] += h6 * s4
+        w[(_Y + 5) * C + r] += h6 * s5
+        w[(_A + 0) * C + r] += h6 * s6
+        w[(_A + 1) * C + r] += h6 * s7
+        w[(_A + 2) * C + r] += h6 * s8
+        w[(_A + 3) * C + r] += h6 * s9
+    return bad
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_stage(w, nl, ht, stage, xo, topo):  # pragma: no cover - compiled
+    """Stage 1 or 2 of an RK4 step (from the trial state in rows ``_T``), lanes 0 … nl-1.
 
     Each stage is its own loop over the lanes (the loop the compiler vectorises): its body
     fits the registers and the out-of-order window, so neighbouring lanes overlap instead of
-    waiting on the chain of four dependent stages. With ``output`` (stage 0 only) the state
-    is the sample at the end of the previous step: its power — the stage's own ``Ḋ F_d`` —
-    goes to the sums and lanes out of bounds are flagged; returns how many.
+    waiting on the chain of dependent stages.
     """
-    C = _C
-    X = (_X + xo) * C
-    h6 = ht / 6.0  # used by the last stage, where ht = h
+    X = (_X + xo) * _C
+    for r in range(nl):
+        _lane_body(w, r, ht, stage, _T, X, topo, False, 0.0, 0.0)
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_start(w, nl, h, topo):  # pragma: no cover - compiled
+    """Stage 0 of the first step of a chunk (state rows ``_Y``, excitation row 0)."""
+    X = _X * _C
+    for r in range(nl):
+        _lane_body(w, r, 0.5 * h, 0, _Y, X, topo, False, 0.0, 0.0)
+
+
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lane_close(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - compiled
+    """Stage 3 of a step and, in the same loop, stage 0 of the next one at the new state
+    (the excitation at the step's end, row 6, is the next step's start), so the new state,
+    the parameters and the excitation are reused from registers. With ``output`` the new
+    state is an output sample (see :func:`_lane_body`); returns the number of flagged lanes.
+    """
+    X = (_X + 6) * _C
     nbad = 0
     for r in range(nl):
-        a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, D1, V1, D2, V2, D3, V3 = _lane_f(w, r, src, X, topo)
-        if output:
-            ok = _lane_sample(w, r, a7, a8, a9, D1, V1, D2, V2, D3, V3, bound_d, bound_v, topo)
-            w[_BAD * C + r] = 0.0 if ok else 1.0
-            # an integer count: a floating-point reduction would keep the loop from vectorising
-            nbad += 0 if ok else 1
-        if stage == 0:
-            s0, s1, s2, s3, s4, s5, s6, s7, s8, s9 = a0, a1, a2, a3, a4, a5, a6, a7, a8, a9
-        else:
-            # k1 + 2 k2 + 2 k3 + k4, summed in this order
-            g = 2.0 if stage < 3 else 1.0
-            s0 = w[(_S + 0) * C + r] + g * a0
-            s1 = w[(_S + 1) * C + r] + g * a1
-            s2 = w[(_S + 2) * C + r] + g * a2
-            s3 = w[(_S + 3) * C + r] + g * a3
-            s4 = w[(_S + 4) * C + r] + g * a4
-            s5 = w[(_S + 5) * C + r] + g * a5
-            s6 = w[(_S + 6) * C + r] + g * a6
-            s7 = w[(_S + 7) * C + r] + g * a7
-            s8 = w[(_S + 8) * C + r] + g * a8
-            s9 = w[(_S + 9) * C + r] + g * a9
-        if stage < 3:
-            w[(_S + 0) * C + r] = s0
-            w[(_S + 1) * C + r] = s1
-            w[(_S + 2) * C + r] = s2
-            w[(_S + 3) * C + r] = s3
-            w[(_S + 4) * C + r] = s4
-            w[(_S + 5) * C + r] = s5
-            w[(_S + 6) * C + r] = s6
-            w[(_S + 7) * C + r] = s7
-            w[(_S + 8) * C + r] = s8
-            w[(_S + 9) * C + r] = s9
-            w[(_T + 0) * C + r] = w[(_Y + 0) * C + r] + ht * a0
-            w[(_T + 1) * C + r] = w[(_Y + 1) * C + r] + ht * a1
-            w[(_T + 2) * C + r] = w[(_Y + 2) * C + r] + ht * a2
-            w[(_T + 3) * C + r] = w[(_Y + 3) * C + r] + ht * a3
-            w[(_T + 4) * C + r] = w[(_Y + 4) * C + r] + ht * a4
-            w[(_T + 5) * C + r] = w[(_Y + 5) * C + r] + ht * a5
-        else:
-            w[(_Y + 0) * C + r] += h6 * s0
-            w[(_Y + 1) * C + r] += h6 * s1
-            w[(_Y + 2) * C + r] += h6 * s2
-            w[(_Y + 3) * C + r] += h6 * s3
-            w[(_Y + 4) * C + r] += h6 * s4
-            w[(_Y + 5) * C + r] += h6 * s5
-            w[(_A + 0) * C + r] += h6 * s6
-            w[(_A + 1) * C + r] += h6 * s7
-            w[(_A + 2) * C + r] += h6 * s8
-            w[(_A + 3) * C + r] += h6 * s9
+        _lane_body(w, r, h, 3, _T, X, topo, False, 0.0, 0.0)
+        nbad += _lane_body(w, r, 0.5 * h, 0, _Y, X, topo, output, bound_d, bound_v)
     return nbad
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _lane_step(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - compiled
-    """One RK4 step for lanes 0 … nl-1 (four stage loops). ``output``: the state it starts
-    from is an output sample (see :func:`_lane_stage`); returns the number of flagged lanes."""
-    hh = 0.5 * h
+    """One RK4 step for lanes 0 … nl-1 whose stage 0 is done (by :func:`_lane_start` or the
+    previous step); it ends with stage 0 of the next step. ``output``: the step ends on an
+    output sample; returns the number of lanes flagged there."""
+    _lane_stage(w, nl, 0.5 * h, 1, 3, topo)
+    _lane_stage(w, nl, h, 2, 3, topo)
     if output:
-        nbad = _lane_stage(w, nl, hh, 0, _Y, 0, topo, True, bound_d, bound_v)
-    else:
-        nbad = _lane_stage(w, nl, hh, 0, _Y, 0, topo, False, bound_d, bound_v)
-    _lane_stage(w, nl, hh, 1, _T, 3, topo, False, bound_d, bound_v)
-    _lane_stage(w, nl, h, 2, _T, 3, topo, False, bound_d, bound_v)
-    _lane_stage(w, nl, h, 3, _T, 6, topo, False, bound_d, bound_v)
-    return nbad
-
-
-@nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_output(w, nl, topo, bound_d, bound_v):  # pragma: no cover - compiled
-    """The output sample at the end of a chunk's last step (rows ``_Y``, excitation row 6):
-    its power to the sums, out-of-bounds lanes flagged; returns how many."""
-    C = _C
-    P = _P * C
-    X = (_X + 6) * C
-    nbad = 0
-    for r in range(nl):
-        y0 = w[(_Y + 0) * C + r]
-        y1 = w[(_Y + 1) * C + r]
-        y2 = w[(_Y + 2) * C + r]
-        y3 = w[(_Y + 3) * C + r]
-        y4 = w[(_Y + 4) * C + r]
-        y5 = w[(_Y + 5) * C + r]
-        D1 = y0 - w[X + 0 * C + r]
-        V1 = y3 - w[X + 1 * C + r]
-        D2 = y1 - y0
-        V2 = y4 - y3
-        D3 = y2 - y1
-        V3 = y5 - y4
-        P1 = (w[P + 13 * C + r] * abs(V1) + w[P + 12 * C + r]) * V1 * V1
-        P2 = (w[P + 15 * C + r] * abs(V2) + w[P + 14 * C + r]) * V2 * V2
-        P3 = (w[P + 17 * C + r] * abs(V3) + w[P + 16 * C + r]) * V3 * V3
-        ok = _lane_sample(w, r, P1, P2, P3, D1, V1, D2, V2, D3, V3, bound_d, bound_v, topo)
-        w[_BAD * C + r] = 0.0 if ok else 1.0
-        nbad += 0 if ok else 1
-    return nbad
+        return _lane_close(w, nl, h, topo, True, bound_d, bound_v)
+    return _lane_close(w, nl, h, topo, False, bound_d, bound_v)
 
 
 @nb.njit(cache=True)
@@ -689,23 +688,19 @@ def _lanes_chunk(
                     _lanes_fill(w, exc_q0, g, j + jj, _X + 3 * jj, nl)
                     _lanes_fill(w, exc_q0d, g, j + jj, _X + 3 * jj + 1, nl)
                     _lanes_fill(w, exc_fin, g, j + jj, _X + 3 * jj + 2, nl)
-                # the step starts from the output sample of step s - 1 (within this chunk)
-                out = sub == 0 and s > 0
+                if s == 0 and sub == 0:  # stage 0 of the chunk's first step
+                    if topo == _TOPO_PAPER:
+                        _lane_start(w, nl, h, _TOPO_PAPER)
+                    else:
+                        _lane_start(w, nl, h, _TOPO_ANY)
+                out = sub == substeps - 1
                 if topo == _TOPO_PAPER:
                     nbad = _lane_step(w, nl, h, _TOPO_PAPER, out, bound_d, bound_v)
                 else:
                     nbad = _lane_step(w, nl, h, _TOPO_ANY, out, bound_d, bound_v)
                 if nbad > 0:
-                    _lanes_fail(w, nl, b0, n_el, bound_d, bound_v, 0, step0 + s, status,
+                    _lanes_fail(w, nl, b0, n_el, bound_d, bound_v, 6, step0 + s + 1, status,
                                 fail_step, fail_element)  # fmt: skip
-        # the chunk's last output sample
-        if topo == _TOPO_PAPER:
-            nbad = _lane_output(w, nl, _TOPO_PAPER, bound_d, bound_v)
-        else:
-            nbad = _lane_output(w, nl, _TOPO_ANY, bound_d, bound_v)
-        if nbad > 0:
-            _lanes_fail(w, nl, b0, n_el, bound_d, bound_v, 6, step0 + n_out, status, fail_step,
-                        fail_element)  # fmt: skip
         for r in range(nl):
             b = b0 + r
             for v in range(6):
