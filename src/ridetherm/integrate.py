@@ -571,8 +571,10 @@ def _lane_step(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - 
     """One RK4 step for lanes 0 … nl-1 whose stage 0 is done (by :func:`_lane_start` or the
     previous step); it ends with stage 0 of the next step. ``output``: the step ends on an
     output sample; returns the number of lanes flagged there."""
-    _lane_stage(w, nl, 0.5 * h, 1, 3, topo)
-    _lane_stage(w, nl, h, 2, 3, topo)
+    X = (_X + 3) * _C
+    for r in range(nl):
+        _lane_body(w, r, 0.5 * h, 1, _T, X, topo, False, 0.0, 0.0)
+        _lane_body(w, r, h, 2, _T, X, topo, False, 0.0, 0.0)
     if output:
         return _lane_close(w, nl, h, topo, True, bound_d, bound_v)
     return _lane_close(w, nl, h, topo, False, bound_d, bound_v)
