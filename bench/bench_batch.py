@@ -20,8 +20,15 @@ import subprocess
 import sys
 import time
 
+# isort: off
+# ridetherm first: it chooses the compiled kernels' vector width before numba loads
+import ridetherm
+from ridetherm._vector import VECTOR_WIDTH
+
 import numba as nb
 import numpy as np
+
+# isort: on
 
 from ridetherm.batch import road_realisation, simulate_summaries
 from ridetherm.integrate import rk4_numpy, solve_adaptive
@@ -29,10 +36,11 @@ from ridetherm.presets import MASSES, paper_chain
 from ridetherm.scenario import build, paper_scenario
 from ridetherm.simulate import Case, pack_cases, simulate
 
-#: Floating-point operations of one RK4 step of one run in the vectorised kernel (FMA = 2):
-#: four derivatives of 56, three trial states of 12, the update of 10 states (7 each), and
-#: the output sample (power, its sums, the bounds) of 27.
-FLOP_PER_STEP = 4 * 56 + 3 * 12 + 10 * 7 + 27
+#: Floating-point operations of one RK4 step of one run in the vectorised kernel, paper
+#: layout (FMA = 2): four derivatives of 45 (deflections and rates 6, dampers 9, springs 18,
+#: accelerations 6, input power 3, dissipated power 3), three trial states of 6 FMA (36),
+#: the stage sums and update of 10 states (70), and the output sample's power sums (9).
+FLOP_PER_STEP = 4 * 45 + 3 * 12 + 70 + 9
 
 
 @nb.njit(fastmath={"contract"}, parallel=True)
@@ -115,9 +123,10 @@ def main() -> None:
         load = os.getloadavg()[0]
     except OSError:
         load = float("nan")
-    print(f"# ridetherm batch engine — {platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} CPUs, numba {nb.__version__} ({nb.get_num_threads()} threads), "
-          f"load average {load:.2f} at start")  # fmt: skip
+    print(f"# ridetherm {ridetherm.__version__} batch engine — "
+          f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, numba "
+          f"{nb.__version__} ({nb.get_num_threads()} threads, {VECTOR_WIDTH}), load average "
+          f"{load:.2f} at start")  # fmt: skip
     print(
         f"# paper ICE preset: {N} RK4 steps of {solver.dt:g} s, "
         f"{case.road.frequencies.size} road harmonics\n"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import tracemalloc
 
 import numpy as np
@@ -10,6 +11,7 @@ import typer
 import xarray as xr
 from typer.testing import CliRunner
 
+from ridetherm import integrate
 from ridetherm.batch import (
     monte_carlo,
     parse_vary,
@@ -21,7 +23,7 @@ from ridetherm.batch import (
 from ridetherm.chain import Chain, DamperLaw, Element, SpringLaw
 from ridetherm.errors import InputError
 from ridetherm.excitation import HarmonicSeries, ice_force, paper_road
-from ridetherm.integrate import KernelState, pack_lanes, rk4_lanes, rk4_numpy
+from ridetherm.integrate import KernelState, lane_layout, pack_lanes, rk4_lanes, rk4_numpy
 from ridetherm.presets import MASSES, paper_chain
 from ridetherm.scenario import build, paper_scenario
 from ridetherm.simulate import Case, Solver, pack_cases, simulate
@@ -268,3 +270,67 @@ def test_cli_sweep_interrupted_saves_the_finished_runs_and_exits_130(tmp_path, m
     assert res.exit_code == 130
     with xr.open_dataset(out / "sweep.nc", engine="scipy") as ds:
         assert ds.attrs["complete"] == 0 and ds["done"].values.tolist() == [1, 0]
+
+
+def _lane_inputs(B=70, N=120, k=2):
+    """Packed paper chains (x9 varied) and their own roads and forces on the half-step grid."""
+    road0 = paper_road(speed=20.0, A0=2e-2, B0=4e-5, seed=5)
+    cases = [
+        Case(paper_chain(MASSES["ice"], {"x9": 4e3 + 50.0 * b}), road0, ice_force(rpm=900 + b))
+        for b in range(B)
+    ]
+    masses, spring, damper, forced, _, _ = pack_cases(cases)
+    h, m = 1e-3 / k, 2 * N * k + 1
+    t0 = np.arange(B)[None, :] * 1e-3  # a different stretch of road per run
+    tt = t0 + np.arange(m)[:, None] * 0.5 * h
+    q0, q0d = road0(tt.ravel())
+    fin = ice_force(rpm=1500)(tt.ravel())[0]
+    exc = tuple(a.reshape(m, B) for a in (q0, q0d, fin))
+    return pack_lanes(masses, spring, damper, forced), exc, h, N, k
+
+
+def _lanes(params, exc, h, N, k, chunks=1):
+    st = KernelState.zeros(params.shape[0], 3)
+    edges = np.linspace(0, N, chunks + 1).astype(int)
+    for a, b in itertools.pairwise(edges.tolist()):
+        rows = slice(2 * a * k, 2 * b * k + 1)
+        rk4_lanes(params, tuple(x[rows] for x in exc), h, b - a, k, a, (1.0, 1e3), 3, st)
+    return st
+
+
+def _same_state(a, b):
+    for name in ("y", "acc", "sum_p", "sum_p2", "status", "fail_step"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_lane_kernel_reads_every_excitation_layout_alike():
+    """(m, B) columns, the (G, m, W) lane layout and the side-by-side road give the same bits."""
+    params, exc, h, N, k = _lane_inputs()
+    ref = _lanes(params, exc, h, N, k)
+    q0, q0d, fin = exc
+    for W in (64, 128):
+        lay = [lane_layout(a, W) for a in (q0, q0d, fin)]
+        _same_state(_lanes(params, tuple(lay), h, N, k), ref)
+        road = np.concatenate(lay[:2], axis=2)  # each row: the q0 lanes, then the q̇0 lanes
+        st = KernelState.zeros(params.shape[0], 3)
+        rk4_lanes(params, (road, lay[2]), h, N, k, 0, (1.0, 1e3), 3, st)
+        _same_state(st, ref)
+    with pytest.raises(ValueError, match="excitation f_in has shape"):
+        rk4_lanes(params, (q0, q0d, fin[:, :5]), h, N, k, 0, (1.0, 1e3), 3, ref)
+
+
+def test_lane_kernel_chunks_join_exactly():
+    """Splitting the record into time chunks (stage 0 redone at each start) changes no bit."""
+    params, exc, h, N, k = _lane_inputs()
+    _same_state(_lanes(params, exc, h, N, k, chunks=3), _lanes(params, exc, h, N, k))
+
+
+def test_lane_kernel_general_layout_equals_the_paper_specialisation(monkeypatch):
+    """The weighted form for any chain gives the paper layout's numbers (to rounding)."""
+    params, exc, h, N, k = _lane_inputs()
+    assert integrate.lane_topology(params) == integrate._TOPO_PAPER
+    ref = _lanes(params, exc, h, N, k)
+    monkeypatch.setattr(integrate, "lane_topology", lambda p: integrate._TOPO_ANY)
+    st = _lanes(params, exc, h, N, k)
+    for name in ("y", "acc", "sum_p", "sum_p2"):
+        _close(getattr(st, name), getattr(ref, name), 1e-13)

@@ -6,6 +6,9 @@ EM powertrains). The public API is re-exported here; see the README for a quick 
 
 __version__ = "0.1.0"
 
+# before anything imports numba: the compiled kernels' vector width (see ridetherm._vector)
+from . import _vector  # noqa: F401, I001
+
 from .chain import Chain as Chain
 from .chain import DamperLaw as DamperLaw
 from .chain import Element as Element

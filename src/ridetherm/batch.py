@@ -83,6 +83,8 @@ GROUP_SHARED = 4096
 _EXC_BYTES = 48 * 2**20
 #: Internal steps per time chunk of the per-family sine/cosine basis.
 _BASIS_STEPS = 2048
+#: Runs per block of the synthesised per-run excitation (a multiple of LANES).
+_SYNTH_WIDTH = 256
 
 #: Samples per block of the angle-addition synthesis.
 _BLOCK = 256
@@ -144,18 +146,21 @@ def _one_blas_thread() -> Iterator[None]:
         ctl[1](before)
 
 
-def _matmul_rows(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """``out = a @ b`` with the rows split over the cores (single-threaded BLAS in each)."""
-    nt = max(1, min(nb.get_num_threads(), a.shape[0] // 256))
+def _matmul_groups(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out[g] = a @ b[g]`` for every lane group ``g``, the groups split over the cores
+    (single-threaded BLAS in each)."""
+    G = b.shape[0]
+    nt = max(1, min(nb.get_num_threads(), G))
     if nt == 1:
         np.matmul(a, b, out=out)
         return
     if not _POOL:
         _POOL.append(ThreadPoolExecutor(max_workers=nt, thread_name_prefix="ridetherm-synth"))
-    edges = np.linspace(0, a.shape[0], nt + 1).astype(int)
+    edges = np.linspace(0, G, nt + 1).astype(int)
     futures = [
-        _POOL[0].submit(np.matmul, a[lo:hi], b, out=out[lo:hi])
+        _POOL[0].submit(np.matmul, a, b[lo:hi], out=out[lo:hi])
         for lo, hi in itertools.pairwise(edges.tolist())
+        if hi > lo
     ]
     for f in futures:
         f.result()
@@ -178,10 +183,14 @@ def _phasors(w: np.ndarray, t0: float, hh: float, m: int) -> np.ndarray:
 
 
 class _Synth:
-    """Excitation of a group of runs, sampled by one matrix product per frequency family."""
+    """Excitation of a group of runs, sampled by one matrix product per frequency family, in
+    the lane layout of :func:`ridetherm.integrate.rk4_lanes` (each lane group's samples
+    contiguous, so the kernel streams them)."""
 
     def __init__(self, series: Sequence[HarmonicSeries]) -> None:
         self.n = len(series)
+        self.width = min(_SYNTH_WIDTH, lane_groups(self.n) * LANES)
+        self.groups = -(-self.n // self.width)
         fams: dict[bytes, list[int]] = {}
         for b, s in enumerate(series):
             if s.frequencies.size and np.any(s.amplitudes):
@@ -191,30 +200,46 @@ class _Synth:
             s0 = series[cols[0]]
             a = np.array([series[b].amplitudes for b in cols])
             ph = np.array([series[b].phases for b in cols])
-            # (2K, G), C-ordered: a transposed operand halves the matrix product's speed
-            coef = np.ascontiguousarray(np.concatenate([a * np.cos(ph), a * np.sin(ph)], 1).T)
+            w = 2.0 * np.pi * s0.frequencies
+            # x = Σ a sin(ωt + φ) = [sin ωt, cos ωt] · [a cos φ, a sin φ], and with the same
+            # basis ẋ = [sin ωt, cos ωt] · [−aω sin φ, aω cos φ]
+            cv = np.concatenate([a * np.cos(ph), a * np.sin(ph)], 1)  # (runs, 2K)
+            cr = np.concatenate([-a * w * np.sin(ph), a * w * np.cos(ph)], 1)
             whole = len(cols) == self.n
-            self.families.append((2.0 * np.pi * s0.frequencies, np.asarray(cols), coef, whole))
+            coef = []
+            for c in (cv, cr):
+                if whole:  # (G, 2K, W): one C-ordered operand per block of W runs, zero-padded
+                    c3 = np.zeros((self.groups * self.width, c.shape[1]))
+                    c3[: self.n] = c
+                    c3 = c3.reshape(self.groups, self.width, -1).transpose(0, 2, 1)
+                else:
+                    c3 = c.T  # (2K, runs of the family)
+                coef.append(c3)
+            both = np.ascontiguousarray(np.concatenate(coef, axis=-1))  # value, rate columns
+            cv = np.ascontiguousarray(coef[0])
+            self.families.append((w, np.asarray(cols), cv, both, whole))
 
-    def sample(self, t0: float, hh: float, m: int) -> tuple[np.ndarray, np.ndarray]:
-        """Value and rate at ``t0 + j hh``, ``j = 0 … m-1``: two arrays of shape (1, m, W),
-        ``W >= n`` the run count rounded up to whole lane groups (the padding is zero), the
-        layout :func:`ridetherm.integrate.rk4_lanes` reads without a copy."""
-        W = lane_groups(self.n) * LANES
-        out = np.zeros((2 * m, W))
-        for w, cols, coef, whole in self.families:
-            K = w.shape[0]
-            basis = np.empty((2 * m, 2 * K))
+    def sample(self, t0: float, hh: float, m: int, rate: bool = True) -> np.ndarray:
+        """Value (and with ``rate`` its time derivative) at ``t0 + j hh``, ``j = 0 … m-1``:
+        shape (G, m, W), or (G, m, 2 W) with the rates beside the values in each row; run
+        ``b`` at ``[b // W, :, b % W]`` (rate ``b % W + W``), padding lanes zero."""
+        W = self.width
+        shape = (self.groups, m, 2 * W if rate else W)
+        whole = len(self.families) == 1 and self.families[0][4]
+        out = np.empty(shape) if whole else np.zeros(shape)
+        for w, cols, cv, both, whole in self.families:
             e = _phasors(w, t0, hh, m)  # exp(iωt), the sines and cosines by angle addition
-            s, c = e.imag, e.real
-            basis[:m, :K], basis[:m, K:] = s, c
-            np.multiply(c, w, out=basis[m:, :K])
-            np.multiply(s, -w, out=basis[m:, K:])
-            if whole and W == self.n:
-                _matmul_rows(basis, coef, out)
+            basis = np.concatenate([e.imag, e.real], axis=1)  # (m, 2K)
+            coef = both if rate else cv
+            if whole:
+                _matmul_groups(basis, coef, out)
             else:
-                out[:, cols] = basis @ coef
-        return out[None, :m], out[None, m:]
+                prod = basis @ coef  # (m, runs) or (m, 2 runs): values, then rates
+                n = cols.size
+                out[cols // W, :, cols % W] = prod[:, :n].T
+                if rate:
+                    out[cols // W, :, W + cols % W] = prod[:, n:].T
+        return out
 
 
 def _blocked_sample(series: HarmonicSeries, t0: float, hh: float, m: int):
@@ -277,8 +302,11 @@ def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
         q0_start, q0d_start = (np.full(B, x[0]) for x in road0.sample(0.0, h, 1))
         q0_end = np.full(B, road0.sample(N * dt, h, 1)[0][0])
     else:
-        q0_start, q0d_start = (x[0, 0, :B] for x in road_s.sample(0.0, h, 1))
-        q0_end = road_s.sample(N * dt, h, 1)[0][0, 0, :B]
+        first = road_s.sample(0.0, h, 1)[:, 0, :]  # (G, 2 W)
+        W = road_s.width
+        q0_start = first[:, :W].reshape(-1)[:B]
+        q0d_start = first[:, W:].reshape(-1)[:B]
+        q0_end = road_s.sample(N * dt, h, 1, rate=False).reshape(-1)[:B]
     # t = 0: zero state, so only the tyre moves relative to the road (as in simulate)
     v_start = np.zeros((B, n))
     v_start[:, 0] = -q0d_start
@@ -298,14 +326,14 @@ def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
         t0, hh = s0 * dt, 0.5 * h
         with _one_blas_thread():  # synthesis and kernel take turns on the cores
             if one_road:
-                q0, q0d = _blocked_sample(road0, t0, hh, m)
+                road = np.stack(_blocked_sample(road0, t0, hh, m), axis=1)[None]  # (1, m, 2)
             else:
-                q0, q0d = road_s.sample(t0, hh, m)
+                road = road_s.sample(t0, hh, m)
             if one_force:
                 fin = _blocked_sample(force0, t0, hh, m)[0]
             else:
-                fin = force_s.sample(t0, hh, m)[0]
-        rk4_lanes(params, (q0, q0d, fin), h, nc, k, s0, (solver.max_deflection, solver.max_rate),
+                fin = force_s.sample(t0, hh, m, rate=False)
+        rk4_lanes(params, (road, fin), h, nc, k, s0, (solver.max_deflection, solver.max_rate),
                   n, state)  # fmt: skip
         if np.all(state.status != STATUS_OK):
             break

@@ -54,7 +54,9 @@ OverwriteOpt = Annotated[
 
 def _version(value: bool) -> None:
     if value:
-        out_console.print(f"ridetherm {__version__}")
+        from ._vector import VECTOR_WIDTH
+
+        out_console.print(f"ridetherm {__version__}; compiled kernels: {VECTOR_WIDTH}")
         raise typer.Exit()
 
 

@@ -611,17 +611,18 @@ def _lane_retire(w, r):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, inline="always")
-def _lanes_fill(w, exc, g, j, row, nl):  # pragma: no cover - compiled
-    """Excitation sample ``j`` into buffer row ``row``: shared (one column) or per lane."""
+def _lanes_fill(w, exc, g, j, row, nl, part, parts):  # pragma: no cover - compiled
+    """Excitation sample ``j`` into buffer row ``row``: quantity ``part`` of the ``parts``
+    side by side in each row of ``exc`` (the road: value, rate), shared or per lane."""
     C = _C
-    if exc.shape[0] == 1 and exc.shape[2] == 1:
-        x = exc[0, j, 0]
+    W = exc.shape[2] // parts
+    if exc.shape[0] == 1 and W == 1:
+        x = exc[0, j, part]
         for r in range(nl):
             w[row * C + r] = x
     else:
-        W = exc.shape[2]
         e = exc[(g * C) // W, j]  # a contiguous row holding the group's lanes
-        o = (g * C) % W
+        o = part * W + (g * C) % W
         for r in range(nl):
             w[row * C + r] = e[o + r]
 
@@ -644,8 +645,7 @@ def _lanes_fail(
 @nb.njit(cache=True, parallel=True, fastmath=_FM)
 def _lanes_chunk(
     params,
-    exc_q0,
-    exc_q0d,
+    exc_road,
     exc_fin,
     topo,
     h,
@@ -687,9 +687,9 @@ def _lanes_chunk(
             for sub in range(substeps):
                 j = 2 * (s * substeps + sub)
                 for jj in range(3):
-                    _lanes_fill(w, exc_q0, g, j + jj, _X + 3 * jj, nl)
-                    _lanes_fill(w, exc_q0d, g, j + jj, _X + 3 * jj + 1, nl)
-                    _lanes_fill(w, exc_fin, g, j + jj, _X + 3 * jj + 2, nl)
+                    _lanes_fill(w, exc_road, g, j + jj, _X + 3 * jj, nl, 0, 2)
+                    _lanes_fill(w, exc_road, g, j + jj, _X + 3 * jj + 1, nl, 1, 2)
+                    _lanes_fill(w, exc_fin, g, j + jj, _X + 3 * jj + 2, nl, 0, 1)
                 if s == 0 and sub == 0:  # stage 0 of the chunk's first step
                     if topo == _TOPO_PAPER:
                         _lane_start(w, nl, h, _TOPO_PAPER)
@@ -768,13 +768,15 @@ def rk4_lanes(
     params : ndarray, shape (B, 24)
         From :func:`pack_lanes`.
     exc : tuple of ndarray
-        ``q0`` [m], ``q̇0`` [m/s], ``F_in`` [N] on the half-step grid of this chunk
-        (``m = 2 n_out substeps + 1`` samples), each on its own either shared by every run —
-        shape (m,), (m, 1) or (1, m, 1) — or per run: shape (m, B), or the kernel's own
-        layout (ceil(B / W), m, W) of :func:`lane_layout` (run ``b`` at ``[b // W, :,
-        b % W]``, ``W`` a multiple of :data:`LANES`), which it reads without a copy. A
-        design sweep shares all three; a Monte Carlo over the road shares the force. ``q0``
-        and ``q̇0`` go together.
+        ``(q0, q̇0, F_in)`` — road [m], its rate [m/s] and force [N] on the half-step grid of
+        this chunk (``m = 2 n_out substeps + 1`` samples) — or ``(road, F_in)`` with the
+        road as the kernel reads it, shape (1, m, 2) shared or (G, m, 2 W): each row holds
+        the ``q0`` of its W runs, then their ``q̇0`` (no copy). Each is either shared by
+        every run — shape (m,), (m, 1) or (1, m, 1) — or per run: shape (m, B), or the
+        kernel's own layout (ceil(B / W), m, W) of :func:`lane_layout` (run ``b`` at
+        ``[b // W, :, b % W]``, ``W`` a multiple of :data:`LANES`), which it reads without
+        a copy. A design sweep shares all of them; a Monte Carlo over the road shares the
+        force. ``q0`` and ``q̇0`` go together.
     h : float
         Internal step [s].
     n_out, substeps, step0 : int
@@ -789,14 +791,19 @@ def rk4_lanes(
     big = np.finfo(float).max
     B = params.shape[0]
     m = 2 * n_out * substeps + 1
-    arrs = [_as_lanes(a, name, B, m) for name, a in zip(("q0", "q0_dot", "f_in"), exc, strict=True)]
-    if arrs[0].shape[0] != arrs[1].shape[0]:
-        raise ValueError("q0 and q0_dot must both be shared or both per run")
+    if len(exc) == 3:  # q0, q̇0, F_in
+        q0, q0d = (_as_lanes(a, n, B, m) for a, n in ((exc[0], "q0"), (exc[1], "q0_dot")))
+        if q0.shape != q0d.shape:
+            raise ValueError("q0 and q0_dot must both be shared or both per run")
+        road = np.concatenate([q0, q0d], axis=2)
+    else:  # the road side by side already: each row holds the q0 lanes, then the q̇0 lanes
+        road = _as_lanes(exc[0], "road", B, m, parts=2)
+    fin = _as_lanes(exc[-1], "f_in", B, m)
     _lanes_chunk(
-        params, arrs[0], arrs[1], arrs[2], lane_topology(params), float(h), int(n_out),
-        int(substeps), int(step0), min(float(bounds[0]), big), min(float(bounds[1]), big),
-        int(n_elements), state.y, state.acc, state.sum_p, state.sum_p2, state.status,
-        state.fail_step, state.fail_element,
+        params, road, fin, lane_topology(params), float(h), int(n_out), int(substeps),
+        int(step0), min(float(bounds[0]), big), min(float(bounds[1]), big), int(n_elements),
+        state.y, state.acc, state.sum_p, state.sum_p2, state.status, state.fail_step,
+        state.fail_element,
     )  # fmt: skip
 
 
@@ -816,23 +823,24 @@ def lane_layout(a: np.ndarray, width: int = LANES) -> np.ndarray:
     return np.ascontiguousarray(out.transpose(0, 2, 1))
 
 
-def _as_lanes(a: np.ndarray, name: str, B: int, m: int) -> np.ndarray:
+def _as_lanes(a: np.ndarray, name: str, B: int, m: int, parts: int = 1) -> np.ndarray:
+    """``a`` in a layout the kernel reads: (1, m, parts) shared, or (G, m, parts W)."""
     a = np.asarray(a, dtype=float)
-    if a.ndim == 3 and a.shape[1] == m:
-        W = a.shape[2]
-        if a.shape == (1, m, 1) or (W % LANES == 0 and a.shape[0] == -(-B // W)):
+    if a.ndim == 3 and a.shape[1] == m and a.shape[2] % parts == 0:
+        W = a.shape[2] // parts
+        if (a.shape[0], W) == (1, 1) or (W % LANES == 0 and a.shape[0] == -(-B // W)):
             return np.ascontiguousarray(a)
-    elif a.ndim == 1 and a.shape[0] == m:
+    elif parts == 1 and a.ndim == 1 and a.shape[0] == m:
         return np.ascontiguousarray(a.reshape(1, m, 1))
-    elif a.ndim == 2 and a.shape[0] == m and a.shape[1] == 1:
+    elif parts == 1 and a.ndim == 2 and a.shape[0] == m and a.shape[1] == 1:
         return np.ascontiguousarray(a.reshape(1, m, 1))
-    elif a.ndim == 2 and a.shape == (m, B):
+    elif parts == 1 and a.ndim == 2 and a.shape == (m, B):
         if B % LANES == 0:  # already the layout with W = B
             return np.ascontiguousarray(a).reshape(1, m, B)
         return lane_layout(a)
     raise ValueError(f"excitation {name} has shape {a.shape}: need ({m},), ({m}, 1), "
-                     f"({m}, {B}) or (ceil({B} / W), {m}, W) with W a multiple of "
-                     f"{LANES}")  # fmt: skip
+                     f"({m}, {B}) or (ceil({B} / W), {m}, {parts} W) with W 1 or a multiple "
+                     f"of {LANES}")  # fmt: skip
 
 
 def lane_topology(params: np.ndarray) -> int:

@@ -235,8 +235,12 @@ def checked_cases(cases: Case | Sequence[Case], solver: Solver) -> list[Case]:
     cases = [cases] if isinstance(cases, Case) else list(cases)
     if not cases:
         raise InputError("cases", 0, "at least one case")
+    seen = set()
     for c in cases:
-        c.check_grid(solver)
+        key = (id(c.road), id(c.force))  # a sweep's runs share their excitation objects
+        if key not in seen:
+            seen.add(key)
+            c.check_grid(solver)
     return cases
 
 
