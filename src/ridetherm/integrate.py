@@ -642,8 +642,9 @@ def _lanes_fail(
             _lane_retire(w, r)
 
 
-@nb.njit(cache=True, parallel=True, fastmath=_FM)
-def _lanes_chunk(
+@nb.njit(cache=True, inline="always", fastmath=_FM)
+def _lanes_group(
+    g,
     params,
     exc_road,
     exc_fin,
@@ -663,55 +664,138 @@ def _lanes_chunk(
     fail_step,
     fail_element,
 ):  # pragma: no cover - compiled
+    """One lane group ``g`` over the chunk (inlined into the kernels below)."""
     B = params.shape[0]
-    n_groups = (B + _C - 1) // _C
     C = _C
-    for g in nb.prange(n_groups):
-        b0 = g * C
-        nl = min(C, B - b0)
-        w = np.zeros(_NV * C)
-        for r in range(nl):
-            b = b0 + r
-            for v in range(6):
-                w[(_Y + v) * C + r] = y_all[b, v]
-            for v in range(4):
-                w[(_A + v) * C + r] = acc_all[b, v]
-            for p in range(_NPAR):
-                w[(_P + p) * C + r] = params[b, p]
-            for v in range(3):
-                w[(_SP + v) * C + r] = sum_p[b, v]
-                w[(_SP + 3 + v) * C + r] = sum_p2[b, v]
-            if status[b] != 0:
-                _lane_retire(w, r)
-        for s in range(n_out):
-            for sub in range(substeps):
-                j = 2 * (s * substeps + sub)
-                for jj in range(3):
-                    _lanes_fill(w, exc_road, g, j + jj, _X + 3 * jj, nl, 0, 2)
-                    _lanes_fill(w, exc_road, g, j + jj, _X + 3 * jj + 1, nl, 1, 2)
-                    _lanes_fill(w, exc_fin, g, j + jj, _X + 3 * jj + 2, nl, 0, 1)
-                if s == 0 and sub == 0:  # stage 0 of the chunk's first step
-                    if topo == _TOPO_PAPER:
-                        _lane_start(w, nl, h, _TOPO_PAPER)
-                    else:
-                        _lane_start(w, nl, h, _TOPO_ANY)
-                out = sub == substeps - 1
-                if topo == _TOPO_PAPER:
-                    nbad = _lane_step(w, nl, h, _TOPO_PAPER, out, bound_d, bound_v)
-                else:
-                    nbad = _lane_step(w, nl, h, _TOPO_ANY, out, bound_d, bound_v)
-                if nbad > 0:
-                    _lanes_fail(w, nl, b0, n_el, bound_d, bound_v, 6, step0 + s + 1, status,
-                                fail_step, fail_element)  # fmt: skip
-        for r in range(nl):
-            b = b0 + r
-            for v in range(6):
-                y_all[b, v] = w[(_Y + v) * C + r]
-            for v in range(4):
-                acc_all[b, v] = w[(_A + v) * C + r]
-            for v in range(3):
-                sum_p[b, v] = w[(_SP + v) * C + r]
-                sum_p2[b, v] = w[(_SP + 3 + v) * C + r]
+    b0 = g * C
+    nl = min(C, B - b0)
+    w = np.zeros(_NV * C)
+    for r in range(nl):
+        b = b0 + r
+        for v in range(6):
+            w[(_Y + v) * C + r] = y_all[b, v]
+        for v in range(4):
+            w[(_A + v) * C + r] = acc_all[b, v]
+        for p in range(_NPAR):
+            w[(_P + p) * C + r] = params[b, p]
+        for v in range(3):
+            w[(_SP + v) * C + r] = sum_p[b, v]
+            w[(_SP + 3 + v) * C + r] = sum_p2[b, v]
+        if status[b] != 0:
+            _lane_retire(w, r)
+    for s in range(n_out):
+        for sub in range(substeps):
+            j = 2 * (s * substeps + sub)
+            for jj in range(3):
+                _lanes_fill(w, exc_road, g, j + jj, _X + 3 * jj, nl, 0, 2)
+                _lanes_fill(w, exc_road, g, j + jj, _X + 3 * jj + 1, nl, 1, 2)
+                _lanes_fill(w, exc_fin, g, j + jj, _X + 3 * jj + 2, nl, 0, 1)
+            if s == 0 and sub == 0:  # stage 0 of the chunk's first step
+                _lane_start(w, nl, h, topo)
+            out = sub == substeps - 1
+            nbad = _lane_step(w, nl, h, topo, out, bound_d, bound_v)
+            if nbad > 0:
+                _lanes_fail(w, nl, b0, n_el, bound_d, bound_v, 6, step0 + s + 1, status,
+                            fail_step, fail_element)  # fmt: skip
+    for r in range(nl):
+        b = b0 + r
+        for v in range(6):
+            y_all[b, v] = w[(_Y + v) * C + r]
+        for v in range(4):
+            acc_all[b, v] = w[(_A + v) * C + r]
+        for v in range(3):
+            sum_p[b, v] = w[(_SP + v) * C + r]
+            sum_p2[b, v] = w[(_SP + 3 + v) * C + r]
+
+
+# One compiled kernel per chain layout (``topo`` a compile-time constant), each compiled and
+# cached on first use only: a study of the paper's vehicles never waits for the general one.
+@nb.njit(cache=True, parallel=True, fastmath=_FM)
+def _lanes_chunk_paper(
+    params,
+    exc_road,
+    exc_fin,
+    h,
+    n_out,
+    substeps,
+    step0,
+    bound_d,
+    bound_v,
+    n_el,
+    y_all,
+    acc_all,
+    sum_p,
+    sum_p2,
+    status,
+    fail_step,
+    fail_element,
+):  # pragma: no cover - compiled
+    for g in nb.prange((params.shape[0] + _C - 1) // _C):
+        _lanes_group(
+            g,
+            params,
+            exc_road,
+            exc_fin,
+            _TOPO_PAPER,
+            h,
+            n_out,
+            substeps,
+            step0,
+            bound_d,
+            bound_v,
+            n_el,
+            y_all,
+            acc_all,
+            sum_p,
+            sum_p2,
+            status,
+            fail_step,
+            fail_element,
+        )
+
+
+@nb.njit(cache=True, parallel=True, fastmath=_FM)
+def _lanes_chunk_any(
+    params,
+    exc_road,
+    exc_fin,
+    h,
+    n_out,
+    substeps,
+    step0,
+    bound_d,
+    bound_v,
+    n_el,
+    y_all,
+    acc_all,
+    sum_p,
+    sum_p2,
+    status,
+    fail_step,
+    fail_element,
+):  # pragma: no cover - compiled
+    for g in nb.prange((params.shape[0] + _C - 1) // _C):
+        _lanes_group(
+            g,
+            params,
+            exc_road,
+            exc_fin,
+            _TOPO_ANY,
+            h,
+            n_out,
+            substeps,
+            step0,
+            bound_d,
+            bound_v,
+            n_el,
+            y_all,
+            acc_all,
+            sum_p,
+            sum_p2,
+            status,
+            fail_step,
+            fail_element,
+        )
 
 
 def pack_lanes(
@@ -799,11 +883,12 @@ def rk4_lanes(
     else:  # the road side by side already: each row holds the q0 lanes, then the q̇0 lanes
         road = _as_lanes(exc[0], "road", B, m, parts=2)
     fin = _as_lanes(exc[-1], "f_in", B, m)
-    _lanes_chunk(
-        params, road, fin, lane_topology(params), float(h), int(n_out), int(substeps),
-        int(step0), min(float(bounds[0]), big), min(float(bounds[1]), big), int(n_elements),
-        state.y, state.acc, state.sum_p, state.sum_p2, state.status, state.fail_step,
-        state.fail_element,
+    kernel = _lanes_chunk_paper if lane_topology(params) == _TOPO_PAPER else _lanes_chunk_any
+    bd, bv = min(float(bounds[0]), big), min(float(bounds[1]), big)
+    kernel(
+        params, road, fin, float(h), int(n_out), int(substeps), int(step0), bd, bv,
+        int(n_elements), state.y, state.acc, state.sum_p, state.sum_p2, state.status,
+        state.fail_step, state.fail_element,
     )  # fmt: skip
 
 
