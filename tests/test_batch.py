@@ -334,3 +334,23 @@ def test_lane_kernel_general_layout_equals_the_paper_specialisation(monkeypatch)
     st = _lanes(params, exc, h, N, k)
     for name in ("y", "acc", "sum_p", "sum_p2"):
         _close(getattr(st, name), getattr(ref, name), 1e-13)
+
+
+def test_runs_with_their_own_frequencies_equal_single_runs():
+    """Roads and forces whose harmonics differ between runs (frequency families, not one
+    shared basis) go into the right lanes: sweep over the engine speed and the road's harmonic
+    count against single runs."""
+    s = _short(paper_scenario("ice"), steps=400)
+    rpm, harmonics = [900.0, 1500.0, 2400.0], [40, 83]
+    r = sweep(s, [("powertrain.rpm", rpm), ("road.harmonics", harmonics)])
+    for i, v in enumerate(rpm):
+        for j, nh in enumerate(harmonics):
+            sv = s.model_copy(
+                update={
+                    "powertrain": s.powertrain.model_copy(update={"rpm": v}),
+                    "road": s.road.model_copy(update={"harmonics": nh}),
+                }
+            )
+            one = simulate(*build(sv), store=False)
+            _close(r.rms[i, j], one.rms[0])
+            _close(r.energy[i, j], one.energy[0])
