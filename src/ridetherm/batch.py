@@ -147,7 +147,7 @@ def _one_blas_thread() -> Iterator[None]:
 
 
 def _matmul_groups(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """``out[g] = a @ b[g]`` for every lane group ``g``, the groups split over the cores
+    """``out[g] = a @ b[g]`` for every block ``g`` of runs, the blocks split over the cores
     (single-threaded BLAS in each)."""
     G = b.shape[0]
     nt = max(1, min(nb.get_num_threads(), G))

@@ -24,7 +24,9 @@ For large batches of chains of up to three masses (cubic springs, linear plus qu
 dampers — the paper's model and the quarter car) :func:`rk4_lanes` runs the same RK4 with the
 runs laid side by side: each group of :data:`LANES` runs keeps its state, parameters and
 excitation samples in one flat local buffer at fixed offsets, so the compiler vectorises the
-arithmetic across runs. :func:`pack_lanes` packs a batch for it (or says it does not fit).
+arithmetic across runs; the RK4 stages run as short loops over the lanes, and the paper's
+layout (force on the top mass) is compiled as its own case. :func:`pack_lanes` packs a batch
+for it (or says it does not fit).
 """
 
 from __future__ import annotations
@@ -531,19 +533,6 @@ def _lane_body(w, r, ht, stage, src, X, topo, output, bound_d, bound_v):  # prag
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_stage(w, nl, ht, stage, xo, topo):  # pragma: no cover - compiled
-    """Stage 1 or 2 of an RK4 step (from the trial state in rows ``_T``), lanes 0 … nl-1.
-
-    Each stage is its own loop over the lanes (the loop the compiler vectorises): its body
-    fits the registers and the out-of-order window, so neighbouring lanes overlap instead of
-    waiting on the chain of dependent stages.
-    """
-    X = (_X + xo) * _C
-    for r in range(nl):
-        _lane_body(w, r, ht, stage, _T, X, topo, False, 0.0, 0.0)
-
-
-@nb.njit(cache=True, inline="always", fastmath=_FM)
 def _lane_start(w, nl, h, topo):  # pragma: no cover - compiled
     """Stage 0 of the first step of a chunk (state rows ``_Y``, excitation row 0)."""
     X = _X * _C
@@ -570,7 +559,12 @@ def _lane_close(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover -
 def _lane_step(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - compiled
     """One RK4 step for lanes 0 … nl-1 whose stage 0 is done (by :func:`_lane_start` or the
     previous step); it ends with stage 0 of the next step. ``output``: the step ends on an
-    output sample; returns the number of lanes flagged there."""
+    output sample; returns the number of lanes flagged there.
+
+    The stages run as loops over the lanes (the loops the compiler vectorises), two stages a
+    loop: a loop body then fits the registers and the out-of-order window, so neighbouring
+    lanes overlap instead of waiting on the chain of dependent stages (all four in one body
+    spilled ≈137 registers an iteration and ran 1.2× slower, bench/README.md)."""
     X = (_X + 3) * _C
     for r in range(nl):
         _lane_body(w, r, 0.5 * h, 1, _T, X, topo, False, 0.0, 0.0)
