@@ -663,7 +663,11 @@ def _lanes_group(
     C = _C
     b0 = g * C
     nl = min(C, B - b0)
-    w = np.zeros(_NV * C)
+    # the buffer on a cache-line boundary: numba aligns arrays to 32 bytes only, and a
+    # 64-byte vector load that straddles two lines costs two
+    buf = np.zeros(_NV * C + 8)
+    a = (buf.ctypes.data // 8) % 8
+    w = buf[(8 - a) % 8 : (8 - a) % 8 + _NV * C]
     for r in range(nl):
         b = b0 + r
         for v in range(6):
