@@ -354,3 +354,34 @@ def test_runs_with_their_own_frequencies_equal_single_runs():
             one = simulate(*build(sv), store=False)
             _close(r.rms[i, j], one.rms[0])
             _close(r.energy[i, j], one.energy[0])
+
+
+def test_lane_kernel_synthesises_a_road_as_the_sampled_one():
+    """A LaneRoad evaluated block by block inside the kernel (three blocks of
+    ``_SUB_STEPS`` output steps here, the last one partial, over two time chunks)
+    integrates as the same road sampled beforehand."""
+    params, _, h, _, k = _lane_inputs()
+    B, N = params.shape[0], 2 * integrate._SUB_STEPS + 40
+    m = 2 * N * k + 1
+    t = np.arange(m) * 0.5 * h
+    om = 2 * np.pi * np.array([1.3, 4.0, 11.0, 27.0, 60.0])
+    basis = np.concatenate([np.sin(np.outer(t, om)), np.cos(np.outer(t, om))], axis=1)
+    G, P = integrate.lane_groups(B), basis.shape[1]
+    coef = np.zeros((2, G * 64, P))  # value and rate weights of each run, padding lanes zero
+    coef[:, :B] = np.random.default_rng(3).standard_normal((2, B, P)) * [[[1e-3]], [[1e-2]]]
+    q0, q0d = (basis @ c[:B].T for c in coef)  # (m, B) each
+    lane_coef = np.concatenate([c.reshape(G, 64, P).transpose(0, 2, 1) for c in coef], axis=2)
+    fin = ice_force(rpm=1500)(t)[0]
+    ref = KernelState.zeros(B, 3)
+    rk4_lanes(params, (q0, q0d, fin), h, N, k, 0, (1.0, 1e3), 3, ref)
+    st = KernelState.zeros(B, 3)
+    for a, b in ((0, 2 * N // 3), (2 * N // 3, N)):
+        rows = slice(2 * a * k, 2 * b * k + 1)
+        road = integrate.LaneRoad(basis[rows], lane_coef)
+        rk4_lanes(params, (road, fin[rows]), h, b - a, k, a, (1.0, 1e3), 3, st)
+    np.testing.assert_array_equal(st.status, ref.status)
+    for name in ("acc", "sum_p", "sum_p2"):
+        _close(getattr(st, name), getattr(ref, name), 1e-12)
+    with pytest.raises(ValueError, match="LaneRoad of basis"):
+        rk4_lanes(params, (integrate.LaneRoad(basis[:5], lane_coef), fin), h, N, k, 0,
+                  (1.0, 1e3), 3, st)  # fmt: skip

@@ -30,7 +30,6 @@ import itertools
 import math
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,6 +37,7 @@ import numba as nb
 import numpy as np
 from pydantic import BaseModel
 
+from ._blas import one_blas_thread
 from .chain import damper_force
 from .errors import InputError
 from .excitation.harmonic import HarmonicSeries
@@ -46,6 +46,7 @@ from .integrate import (
     LANES,
     STATUS_OK,
     KernelState,
+    LaneRoad,
     lane_groups,
     pack_lanes,
     rk4_lanes,
@@ -97,53 +98,7 @@ Progress = Callable[[int, int], None]
 # --- the engine -------------------------------------------------------------------------------
 
 
-def _find_blas_threads() -> tuple[Callable[[], int], Callable[[int], None]] | None:
-    """The thread-count getter and setter of the OpenBLAS NumPy uses, if it is OpenBLAS."""
-    import ctypes
-
-    try:
-        with open("/proc/self/maps", encoding="utf-8") as f:
-            libs = {line.split()[-1] for line in f if "openblas" in line.lower()}
-    except OSError:
-        return None
-    for path in sorted(libs):
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for pre, suf in (("scipy_", "64_"), ("", "64_"), ("scipy_", ""), ("", "")):
-            get = getattr(lib, f"{pre}openblas_get_num_threads{suf}", None)
-            put = getattr(lib, f"{pre}openblas_set_num_threads{suf}", None)
-            if get is not None and put is not None:
-                get.restype, put.argtypes = ctypes.c_int, [ctypes.c_int]
-                return get, put
-    return None
-
-
-_BLAS: list[Any] = []
 _POOL: list[ThreadPoolExecutor] = []
-
-
-@contextmanager
-def _one_blas_thread() -> Iterator[None]:
-    """Single-threaded BLAS while the synthesis runs: its own threads split the work instead.
-
-    OpenBLAS worker threads keep spinning after a product and then slow the kernel's threads
-    that follow (measured: the kernel took twice as long); one BLAS thread per synthesis
-    thread avoids both that and nested threading.
-    """
-    if not _BLAS:
-        _BLAS.append(_find_blas_threads())
-    ctl = _BLAS[0]
-    if ctl is None:
-        yield
-        return
-    before = ctl[0]()
-    ctl[1](1)
-    try:
-        yield
-    finally:
-        ctl[1](before)
 
 
 def _matmul_groups(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
@@ -216,8 +171,25 @@ class _Synth:
                     c3 = c.T  # (2K, runs of the family)
                 coef.append(c3)
             both = np.ascontiguousarray(np.concatenate(coef, axis=-1))  # value, rate columns
-            cv = np.ascontiguousarray(coef[0])
-            self.families.append((w, np.asarray(cols), cv, both, whole))
+            self.families.append((w, np.asarray(cols), np.ascontiguousarray(coef[0]), both, whole))
+            if whole:  # per lane group, as LaneRoad wants it
+                G = lane_groups(self.n)
+                pad = [np.zeros((G * LANES, cv.shape[1])) for _ in range(2)]
+                pad[0][: self.n], pad[1][: self.n] = cv, cr
+                self.lane_coef = np.ascontiguousarray(
+                    np.concatenate([p.reshape(G, LANES, -1).transpose(0, 2, 1) for p in pad], 2)
+                )
+
+    #: The coefficients of :meth:`lane_road` (one frequency family covering every run).
+    lane_coef: np.ndarray | None = None
+
+    def lane_road(self, t0: float, hh: float, m: int) -> LaneRoad | None:
+        """The excitation at ``t0 + j hh`` for the kernel to synthesise itself (values and
+        rates), or ``None`` if the runs do not all share one frequency set."""
+        if self.lane_coef is None or len(self.families) != 1:
+            return None
+        e = _phasors(self.families[0][0], t0, hh, m)
+        return LaneRoad(np.concatenate([e.imag, e.real], axis=1), self.lane_coef)
 
     def sample(self, t0: float, hh: float, m: int, rate: bool = True) -> np.ndarray:
         """Value (and with ``rate`` its time derivative) at ``t0 + j hh``, ``j = 0 … m-1``:
@@ -324,11 +296,11 @@ def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
         nc = min(chunk, N - s0)
         m = 2 * nc * k + 1
         t0, hh = s0 * dt, 0.5 * h
-        with _one_blas_thread():  # synthesis and kernel take turns on the cores
+        with one_blas_thread():  # synthesis and kernel take turns on the cores
             if one_road:
                 road = np.stack(_blocked_sample(road0, t0, hh, m), axis=1)[None]  # (1, m, 2)
-            else:
-                road = road_s.sample(t0, hh, m)
+            else:  # synthesised in the kernel if it can be, else here
+                road = road_s.lane_road(t0, hh, m) or road_s.sample(t0, hh, m)
             if one_force:
                 fin = _blocked_sample(force0, t0, hh, m)[0]
             else:

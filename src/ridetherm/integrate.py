@@ -32,12 +32,15 @@ for it (or says it does not fit).
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextlib import nullcontext
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ._blas import one_blas_thread
 from .chain import damper_force, element_energy, spring_force
 
 __all__ = [
@@ -367,6 +370,10 @@ _NV = _S + 10
 #: ``_TOPO_ANY``: any chain of up to three masses, through the weights of :func:`pack_lanes`.
 _TOPO_ANY = 0
 _TOPO_PAPER = 1
+#: Output steps per block of a road synthesised inside the kernel (:class:`LaneRoad`): the
+#: block's samples (2 · 128 + 1 rows of 2 · LANES values, 263 kB) and basis rows (≈340 kB at
+#: 83 harmonics) stay in the core's L2 cache; measured, not derived (bench/README.md).
+_SUB_STEPS = 128
 # contraction to FMA only: NaN and inf keep their meaning (divergence detection needs them)
 _FM = {"contract"}
 
@@ -636,12 +643,23 @@ def _lanes_fail(
             _lane_retire(w, r)
 
 
+@nb.njit(cache=True, inline="always")
+def _aligned_zeros(n):  # pragma: no cover - compiled
+    """``n`` zeros starting on a cache-line boundary: numba aligns arrays to 32 bytes only,
+    and a 64-byte vector load that straddles two lines costs two."""
+    buf = np.zeros(n + 8)
+    a = (8 - (buf.ctypes.data // 8) % 8) % 8
+    return buf[a : a + n]
+
+
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _lanes_group(
     g,
     params,
     exc_road,
     exc_fin,
+    basis,
+    coef,
     topo,
     h,
     n_out,
@@ -658,16 +676,18 @@ def _lanes_group(
     fail_step,
     fail_element,
 ):  # pragma: no cover - compiled
-    """One lane group ``g`` over the chunk (inlined into the kernels below)."""
+    """One lane group ``g`` over the chunk (inlined into the kernels below).
+
+    With ``coef`` not empty the group's road is synthesised here, every :data:`_SUB_STEPS`
+    steps, into a small buffer that stays in this core's cache: ``basis[j] @ coef[g]`` (one
+    BLAS product) gives the values then the rates of the group's runs at sample ``j``;
+    ``exc_road`` is not read.
+    """
     B = params.shape[0]
     C = _C
     b0 = g * C
     nl = min(C, B - b0)
-    # the buffer on a cache-line boundary: numba aligns arrays to 32 bytes only, and a
-    # 64-byte vector load that straddles two lines costs two
-    buf = np.zeros(_NV * C + 8)
-    a = (buf.ctypes.data // 8) % 8
-    w = buf[(8 - a) % 8 : (8 - a) % 8 + _NV * C]
+    w = _aligned_zeros(_NV * C)
     for r in range(nl):
         b = b0 + r
         for v in range(6):
@@ -681,14 +701,29 @@ def _lanes_group(
             w[(_SP + 3 + v) * C + r] = sum_p2[b, v]
         if status[b] != 0:
             _lane_retire(w, r)
+    synth = coef.shape[0] > 0
+    L = _SUB_STEPS * substeps  # steps per synthesised block
+    rows = min(2 * L + 1, basis.shape[0]) if synth else 1
+    local = _aligned_zeros(rows * 2 * C).reshape((1, rows, 2 * C))
+    road = local if synth else exc_road
+    gr = g - g if synth else g  # the road's lane group: 0 of g's integer type, or g
+    m = basis.shape[0]
     for s in range(n_out):
         for sub in range(substeps):
-            j = 2 * (s * substeps + sub)
+            i = s * substeps + sub
+            j = 2 * i
+            jr = j
+            if synth:
+                c0 = 2 * L * (i // L)  # first sample of this block
+                if j == c0:
+                    cnt = min(rows, m - c0)
+                    np.dot(basis[c0 : c0 + cnt], coef[g], local[0, :cnt])
+                jr = j - c0
             for jj in range(3):
-                _lanes_fill(w, exc_road, g, j + jj, _X + 3 * jj, nl, 0, 2)
-                _lanes_fill(w, exc_road, g, j + jj, _X + 3 * jj + 1, nl, 1, 2)
+                _lanes_fill(w, road, gr, jr + jj, _X + 3 * jj, nl, 0, 2)
+                _lanes_fill(w, road, gr, jr + jj, _X + 3 * jj + 1, nl, 1, 2)
                 _lanes_fill(w, exc_fin, g, j + jj, _X + 3 * jj + 2, nl, 0, 1)
-            if s == 0 and sub == 0:  # stage 0 of the chunk's first step
+            if i == 0:  # stage 0 of the chunk's first step
                 _lane_start(w, nl, h, topo)
             out = sub == substeps - 1
             nbad = _lane_step(w, nl, h, topo, out, bound_d, bound_v)
@@ -713,6 +748,8 @@ def _lanes_chunk_paper(
     params,
     exc_road,
     exc_fin,
+    basis,
+    coef,
     h,
     n_out,
     substeps,
@@ -734,6 +771,8 @@ def _lanes_chunk_paper(
             params,
             exc_road,
             exc_fin,
+            basis,
+            coef,
             _TOPO_PAPER,
             h,
             n_out,
@@ -757,6 +796,8 @@ def _lanes_chunk_any(
     params,
     exc_road,
     exc_fin,
+    basis,
+    coef,
     h,
     n_out,
     substeps,
@@ -778,6 +819,8 @@ def _lanes_chunk_any(
             params,
             exc_road,
             exc_fin,
+            basis,
+            coef,
             _TOPO_ANY,
             h,
             n_out,
@@ -829,9 +872,28 @@ def pack_lanes(
     return par
 
 
+class LaneRoad(NamedTuple):
+    """A per-run road that :func:`rk4_lanes` synthesises itself, block by block, so it is
+    never stored whole: at sample ``j`` of the chunk, ``basis[j] @ coef[g]`` holds the
+    values [m] of the :data:`LANES` runs of lane group ``g``, then their rates [m/s].
+
+    Attributes
+    ----------
+    basis : ndarray, shape (m, P)
+        Shared functions of time at the chunk's ``m`` half-step samples (for a harmonic
+        road: ``sin ω_k t``, then ``cos ω_k t``).
+    coef : ndarray, shape (G, P, 2 LANES)
+        Each lane group's weights: values in the first :data:`LANES` columns, rates in the
+        rest; padding lanes zero.
+    """
+
+    basis: np.ndarray
+    coef: np.ndarray
+
+
 def rk4_lanes(
     params: np.ndarray,
-    exc: tuple[np.ndarray, np.ndarray, np.ndarray],
+    exc: tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[np.ndarray | LaneRoad, np.ndarray],
     h: float,
     n_out: int,
     substeps: int,
@@ -858,7 +920,8 @@ def rk4_lanes(
         kernel's own layout (ceil(B / W), m, W) of :func:`lane_layout` (run ``b`` at
         ``[b // W, :, b % W]``, ``W`` a multiple of :data:`LANES`), which it reads without
         a copy. A design sweep shares all of them; a Monte Carlo over the road shares the
-        force. ``q0`` and ``q̇0`` go together.
+        force. ``q0`` and ``q̇0`` go together. The road may also be a :class:`LaneRoad`,
+        which the kernel evaluates itself.
     h : float
         Internal step [s].
     n_out, substeps, step0 : int
@@ -873,7 +936,16 @@ def rk4_lanes(
     big = np.finfo(float).max
     B = params.shape[0]
     m = 2 * n_out * substeps + 1
-    if len(exc) == 3:  # q0, q̇0, F_in
+    basis, coef = np.zeros((1, 1)), np.zeros((0, 1, 1))  # no synthesis in the kernel
+    if isinstance(exc[0], LaneRoad):
+        basis = np.ascontiguousarray(exc[0].basis, dtype=float)
+        coef = np.ascontiguousarray(exc[0].coef, dtype=float)
+        G = lane_groups(B)
+        if basis.shape[0] != m or coef.shape != (G, basis.shape[1], 2 * LANES):
+            raise ValueError(f"LaneRoad of basis {basis.shape} and coef {coef.shape}: need "
+                             f"({m}, P) and ({G}, P, {2 * LANES})")  # fmt: skip
+        road = np.zeros((1, 1, 2))  # not read
+    elif len(exc) == 3:  # q0, q̇0, F_in
         q0, q0d = (_as_lanes(a, n, B, m) for a, n in ((exc[0], "q0"), (exc[1], "q0_dot")))
         if q0.shape != q0d.shape:
             raise ValueError("q0 and q0_dot must both be shared or both per run")
@@ -883,11 +955,13 @@ def rk4_lanes(
     fin = _as_lanes(exc[-1], "f_in", B, m)
     kernel = _lanes_chunk_paper if lane_topology(params) == _TOPO_PAPER else _lanes_chunk_any
     bd, bv = min(float(bounds[0]), big), min(float(bounds[1]), big)
-    kernel(
-        params, road, fin, float(h), int(n_out), int(substeps), int(step0), bd, bv,
-        int(n_elements), state.y, state.acc, state.sum_p, state.sum_p2, state.status,
-        state.fail_step, state.fail_element,
-    )  # fmt: skip
+    # each of the kernel's threads calls BLAS for its own road: single-threaded BLAS
+    with one_blas_thread() if coef.shape[0] else nullcontext():
+        kernel(
+            params, road, fin, basis, coef, float(h), int(n_out), int(substeps), int(step0),
+            bd, bv, int(n_elements), state.y, state.acc, state.sum_p, state.sum_p2,
+            state.status, state.fail_step, state.fail_element,
+        )  # fmt: skip
 
 
 def lane_groups(B: int) -> int:
