@@ -385,3 +385,19 @@ def test_lane_kernel_synthesises_a_road_as_the_sampled_one():
     with pytest.raises(ValueError, match="LaneRoad of basis"):
         rk4_lanes(params, (integrate.LaneRoad(basis[:5], lane_coef), fin), h, N, k, 0,
                   (1.0, 1e3), 3, st)  # fmt: skip
+
+
+def test_one_blas_thread_covers_numpy_and_scipy_blas_and_restores_them():
+    """Both OpenBLAS libraries (NumPy's, and SciPy's that the kernels call) run one thread
+    inside the block, and their thread counts come back after it, also on an error."""
+    from ridetherm._blas import _openblas_libraries, blas_controls, one_blas_thread
+
+    ctl = blas_controls()
+    if not ctl:
+        pytest.skip("no OpenBLAS loaded (another BLAS: nothing to control)")
+    assert len(ctl) == len(_openblas_libraries())  # every one found, SciPy's included
+    before = [get() for get, _ in ctl]
+    with pytest.raises(RuntimeError), one_blas_thread():
+        assert [get() for get, _ in ctl] == [1] * len(ctl)
+        raise RuntimeError
+    assert [get() for get, _ in ctl] == before

@@ -15,7 +15,7 @@ from contextlib import contextmanager
 
 Control = tuple[Callable[[], int], Callable[[int], None]]
 
-_FOUND: dict[frozenset[str], list[Control]] = {}
+_FOUND: list[list[Control]] = []
 
 
 def _openblas_libraries() -> frozenset[str]:
@@ -27,14 +27,14 @@ def _openblas_libraries() -> frozenset[str]:
 
 
 def blas_controls() -> list[Control]:
-    """The thread-count getter and setter of every OpenBLAS loaded in this process."""
+    """The thread-count getter and setter of every OpenBLAS loaded in this process (looked
+    up once, after loading both)."""
+    if _FOUND:
+        return _FOUND[0]
     import scipy.linalg.cython_blas  # noqa: F401  (the BLAS of the compiled kernels)
 
-    libs = _openblas_libraries()
-    if libs in _FOUND:
-        return _FOUND[libs]
     found = []
-    for path in sorted(libs):
+    for path in sorted(_openblas_libraries()):
         try:
             lib = ctypes.CDLL(path)
         except OSError:
@@ -46,7 +46,7 @@ def blas_controls() -> list[Control]:
                 get.restype, put.argtypes = ctypes.c_int, [ctypes.c_int]
                 found.append((get, put))
                 break
-    _FOUND[libs] = found
+    _FOUND.append(found)
     return found
 
 
