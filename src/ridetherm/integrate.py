@@ -364,7 +364,8 @@ _SP = _X + 9  # Σ P_i, Σ P_i²
 _BAD = _SP + 6
 _T = _BAD + 1  # trial state of the next stage (6)
 _S = _T + 6  # running stage sum k1 + 2 k2 + 2 k3 (10)
-_NV = _S + 10
+_Q = _S + 10  # a second copy of 1/m and the element laws (parameters 0-17), see _lane_f
+_NV = _Q + 18
 #: Chain layouts the lane kernel is specialised for (compile-time constants).
 #: ``_TOPO_PAPER``: three masses, the force on the top one (eqs. 1–3), every element real;
 #: ``_TOPO_ANY``: any chain of up to three masses, through the weights of :func:`pack_lanes`.
@@ -379,15 +380,19 @@ _FM = {"contract"}
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_f(w, r, src, X, topo):  # pragma: no cover - compiled
+def _lane_f(w, r, src, X, topo, prow):  # pragma: no cover - compiled
     """Derivative of the extended state of lane ``r`` (eqs. 1–3 and 9), as :func:`_deriv`,
     at the state in buffer rows ``src`` and the excitation at offset ``X``, and the
-    deflections and rates it is built from.
+    deflections and rates it is built from; 1/m and the element laws from rows ``prow``.
+
+    The two stages of a loop read their parameters from two copies (``_P`` and ``_Q``): from
+    one, the compiler kept them in registers across both stages and spilled about 20 other
+    values to the stack an iteration (1.05× slower, bench/README.md).
 
     With ``topo == _TOPO_PAPER`` the force acts on the top mass (``fw = 0, 0, 1``, not read).
     """
     C = _C
-    P = _P * C
+    P = prow * C
     q1 = w[(src + 0) * C + r]
     q2 = w[(src + 1) * C + r]
     q3 = w[(src + 2) * C + r]
@@ -435,9 +440,9 @@ def _lane_f(w, r, src, X, topo):  # pragma: no cover - compiled
         a3 = (fin - F3) * im3
         dW = fin * v3 - F1 * q0d
     else:
-        fw1 = w[P + 18 * C + r]
-        fw2 = w[P + 19 * C + r]
-        fw3 = w[P + 20 * C + r]
+        fw1 = w[(_P + 18) * C + r]
+        fw2 = w[(_P + 19) * C + r]
+        fw3 = w[(_P + 20) * C + r]
         a1 = (F2 - F1 + fw1 * fin) * im1
         a2 = (F3 - F2 + fw2 * fin) * im2
         a3 = (-F3 + fw3 * fin) * im3
@@ -475,10 +480,11 @@ def _lane_sample(w, r, P1, P2, P3, D1, V1, D2, V2, D3, V3, bd, bv, topo):  # pra
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_body(w, r, ht, stage, src, X, topo, output, bound_d, bound_v):  # pragma: no cover
+def _lane_body(w, r, ht, stage, src, X, topo, output, bound_d, bound_v, prow):  # pragma: no cover
     """One RK4 stage of lane ``r``: the derivative at the state in rows ``src`` and the
     excitation at offset ``X``, added to the running stage sum; stages 0–2 write the next
-    trial state ``y + ht k``, stage 3 the new state. Arithmetic as :func:`_rk4_chunk`.
+    trial state ``y + ht k``, stage 3 the new state. Arithmetic as :func:`_rk4_chunk`;
+    parameters from rows ``prow`` (see :func:`_lane_f`).
 
     With ``output`` (stage 0 only) the state is an output sample: its power — the stage's
     own ``Ḋ F_d`` — goes to the sums and the lane is flagged if out of bounds; returns 1 if
@@ -486,7 +492,9 @@ def _lane_body(w, r, ht, stage, src, X, topo, output, bound_d, bound_v):  # prag
     """
     C = _C
     h6 = ht / 6.0  # used by the last stage, where ht = h
-    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, D1, V1, D2, V2, D3, V3 = _lane_f(w, r, src, X, topo)
+    a0, a1, a2, a3, a4, a5, a6, a7, a8, a9, D1, V1, D2, V2, D3, V3 = _lane_f(
+        w, r, src, X, topo, prow
+    )
     bad = 0
     if output:
         ok = _lane_sample(w, r, a7, a8, a9, D1, V1, D2, V2, D3, V3, bound_d, bound_v, topo)
@@ -544,7 +552,7 @@ def _lane_start(w, nl, h, topo):  # pragma: no cover - compiled
     """Stage 0 of the first step of a chunk (state rows ``_Y``, excitation row 0)."""
     X = _X * _C
     for r in range(nl):
-        _lane_body(w, r, 0.5 * h, 0, _Y, X, topo, False, 0.0, 0.0)
+        _lane_body(w, r, 0.5 * h, 0, _Y, X, topo, False, 0.0, 0.0, _Q)
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
@@ -557,8 +565,8 @@ def _lane_close(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover -
     X = (_X + 6) * _C
     nbad = 0
     for r in range(nl):
-        _lane_body(w, r, h, 3, _T, X, topo, False, 0.0, 0.0)
-        nbad += _lane_body(w, r, 0.5 * h, 0, _Y, X, topo, output, bound_d, bound_v)
+        _lane_body(w, r, h, 3, _T, X, topo, False, 0.0, 0.0, _P)
+        nbad += _lane_body(w, r, 0.5 * h, 0, _Y, X, topo, output, bound_d, bound_v, _Q)
     return nbad
 
 
@@ -574,8 +582,8 @@ def _lane_step(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - 
     spilled ≈137 registers an iteration and ran 1.2× slower, bench/README.md)."""
     X = (_X + 3) * _C
     for r in range(nl):
-        _lane_body(w, r, 0.5 * h, 1, _T, X, topo, False, 0.0, 0.0)
-        _lane_body(w, r, h, 2, _T, X, topo, False, 0.0, 0.0)
+        _lane_body(w, r, 0.5 * h, 1, _T, X, topo, False, 0.0, 0.0, _P)
+        _lane_body(w, r, h, 2, _T, X, topo, False, 0.0, 0.0, _Q)
     if output:
         return _lane_close(w, nl, h, topo, True, bound_d, bound_v)
     return _lane_close(w, nl, h, topo, False, bound_d, bound_v)
@@ -696,6 +704,8 @@ def _lanes_group(
             w[(_A + v) * C + r] = acc_all[b, v]
         for p in range(_NPAR):
             w[(_P + p) * C + r] = params[b, p]
+        for p in range(18):
+            w[(_Q + p) * C + r] = params[b, p]
         for v in range(3):
             w[(_SP + v) * C + r] = sum_p[b, v]
             w[(_SP + 3 + v) * C + r] = sum_p2[b, v]
