@@ -965,8 +965,10 @@ def rk4_lanes(
     fin = _as_lanes(exc[-1], "f_in", B, m)
     kernel = _lanes_chunk_paper if lane_topology(params) == _TOPO_PAPER else _lanes_chunk_any
     bd, bv = min(float(bounds[0]), big), min(float(bounds[1]), big)
-    # each of the kernel's threads calls BLAS for its own road: single-threaded BLAS
-    with one_blas_thread() if coef.shape[0] else nullcontext():
+    # each of the kernel's threads calls BLAS for its own road: single-threaded BLAS. Lane
+    # groups are handed out one at a time, not split up front: a thread slowed by other work
+    # on the machine then takes fewer groups instead of holding up the whole batch.
+    with one_blas_thread() if coef.shape[0] else nullcontext(), nb.parallel_chunksize(1):
         kernel(
             params, road, fin, basis, coef, float(h), int(n_out), int(substeps), int(step0),
             bd, bv, int(n_elements), state.y, state.acc, state.sum_p, state.sum_p2,
