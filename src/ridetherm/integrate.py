@@ -729,7 +729,9 @@ def _lanes_group(
                     cnt = min(rows, m - c0)
                     np.dot(basis[c0 : c0 + cnt], coef[g], local[0, :cnt])
                 jr = j - c0
-            for jj in range(3):
+            # samples j, j+1, j+2 of the step; j is the previous step's j+2 (its stage 0 is
+            # done), so it is needed only for the chunk's first step
+            for jj in range(0 if i == 0 else 1, 3):
                 _lanes_fill(w, road, gr, jr + jj, _X + 3 * jj, nl, 0, 2)
                 _lanes_fill(w, road, gr, jr + jj, _X + 3 * jj + 1, nl, 1, 2)
                 _lanes_fill(w, exc_fin, g, j + jj, _X + 3 * jj + 2, nl, 0, 1)
