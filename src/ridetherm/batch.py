@@ -87,6 +87,10 @@ _BASIS_STEPS = 2048
 #: Runs per block of the synthesised per-run excitation (a multiple of LANES).
 _SYNTH_WIDTH = 256
 
+#: Bytes of chunk bases (sin ω_k t, cos ω_k t) one call keeps for its later groups of runs:
+#: a 20 s record at 83 harmonics needs 54 MB; beyond this the later groups recompute theirs.
+_BASES_BYTES = 96 * 2**20
+
 #: Samples per block of the angle-addition synthesis.
 _BLOCK = 256
 #: In-block bases per frequency set and step (a few, reused across chunks and groups).
@@ -142,7 +146,11 @@ class _Synth:
     the lane layout of :func:`ridetherm.integrate.rk4_lanes` (each lane group's samples
     contiguous, so the kernel streams them)."""
 
-    def __init__(self, series: Sequence[HarmonicSeries]) -> None:
+    def __init__(
+        self, series: Sequence[HarmonicSeries], bases: dict[Any, np.ndarray] | None = None
+    ) -> None:
+        #: chunk bases of :meth:`lane_road`, shared with the other groups of runs of a call
+        self.bases = {} if bases is None else bases
         self.n = len(series)
         self.width = min(_SYNTH_WIDTH, lane_groups(self.n) * LANES)
         self.groups = -(-self.n // self.width)
@@ -188,8 +196,15 @@ class _Synth:
         rates), or ``None`` if the runs do not all share one frequency set."""
         if self.lane_coef is None or len(self.families) != 1:
             return None
-        e = _phasors(self.families[0][0], t0, hh, m)
-        return LaneRoad(np.concatenate([e.imag, e.real], axis=1), self.lane_coef)
+        w = self.families[0][0]
+        key = (w.tobytes(), float(t0), float(hh), int(m))
+        basis = self.bases.get(key)
+        if basis is None:
+            e = _phasors(w, t0, hh, m)
+            basis = np.concatenate([e.imag, e.real], axis=1)
+            if sum(b.nbytes for b in self.bases.values()) + basis.nbytes <= _BASES_BYTES:
+                self.bases[key] = basis
+        return LaneRoad(basis, self.lane_coef)
 
     def sample(self, t0: float, hh: float, m: int, rate: bool = True) -> np.ndarray:
         """Value (and with ``rate`` its time derivative) at ``t0 + j hh``, ``j = 0 … m-1``:
@@ -254,8 +269,14 @@ def _shared(series: Sequence[HarmonicSeries]) -> bool:
     return all(s is first for s in series)
 
 
-def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
-    """Summaries of one group of runs with the run-vectorised kernel (or the general one)."""
+def _group(
+    cases: Sequence[Case],
+    solver: Solver,
+    offset: int,
+    bases: dict[Any, np.ndarray] | None = None,
+) -> BatchResult:
+    """Summaries of one group of runs with the run-vectorised kernel (or the general one);
+    ``bases``: chunk bases shared by the groups of one call (see :class:`_Synth`)."""
     masses, spring, damper, forced, _, _ = pack_cases(cases)
     B, n = masses.shape
     params = pack_lanes(masses, spring, damper, forced)
@@ -267,7 +288,7 @@ def _group(cases: Sequence[Case], solver: Solver, offset: int) -> BatchResult:
     forces = [c.force for c in cases]
     one_road, one_force = _shared(roads), _shared(forces)
     road0, force0 = roads[0], forces[0]
-    road_s = None if one_road else _Synth(roads)
+    road_s = None if one_road else _Synth(roads, bases)
     force_s = None if one_force else _Synth(forces)
     state = KernelState.zeros(B, 3)
     if one_road:
@@ -320,8 +341,9 @@ def _iter_groups(
     if group is None:
         shared = _shared([c.road for c in cases]) and _shared([c.force for c in cases])
         group = GROUP_SHARED if shared else GROUP_OWN
+    bases: dict[Any, np.ndarray] = {}  # the groups' shared chunk bases, for this call only
     for g0 in range(0, B, group):
-        yield g0, _group(cases[g0 : g0 + group], solver, g0)
+        yield g0, _group(cases[g0 : g0 + group], solver, g0, bases)
 
 
 def _concat(parts: Sequence[BatchResult]) -> BatchResult:
@@ -536,11 +558,12 @@ def monte_carlo(
     # child i of SeedSequence(root).spawn(runs), made group by group so that memory does not
     # grow with the number of runs
     parts = []
+    bases: dict[Any, np.ndarray] = {}  # chunk bases, the same for every group
     for g0 in range(0, int(runs), GROUP_OWN):
         kids = [np.random.SeedSequence(root, spawn_key=(i,))
                 for i in range(g0, min(int(runs), g0 + GROUP_OWN))]  # fmt: skip
         cases = [Case(case.chain, road_realisation(s, c), case.force) for c in kids]
-        parts.append(_group(cases, solver, g0))
+        parts.append(_group(cases, solver, g0, bases))
         if progress is not None:
             progress(g0 + len(cases), int(runs))
     res = parts[0] if len(parts) == 1 else _concat(parts)
