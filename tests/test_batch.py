@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import tracemalloc
 
@@ -11,7 +12,7 @@ import typer
 import xarray as xr
 from typer.testing import CliRunner
 
-from ridetherm import integrate
+from ridetherm import batch, integrate
 from ridetherm.batch import (
     monte_carlo,
     parse_vary,
@@ -80,11 +81,17 @@ def test_shared_excitation_batch_equals_single_runs():
         _close(r.mean[i], one.mean[0])
 
 
-def test_own_excitation_batch_equals_single_runs_and_simulate():
+@pytest.mark.parametrize("group", [None, 64])
+def test_own_excitation_batch_equals_single_runs_and_simulate(group, monkeypatch):
+    """Runs with their own road, in one group or two (which share their chunk bases), over
+    several time chunks."""
     s = _short(paper_scenario("em"))
     case, solver = build(s)
+    solver = dataclasses.replace(solver, chunk=600)  # three time chunks, partial blocks
     kids = np.random.SeedSequence(11).spawn(70)  # more than one lane group, a partial one
     cases = [Case(case.chain, road_realisation(s, c), case.force) for c in kids]
+    if group:
+        monkeypatch.setattr(batch, "GROUP_OWN", group)
     fast = simulate_summaries(cases, solver)
     _same_summaries(fast, simulate(cases, solver, store=False))
     for b in (0, 69):
