@@ -191,7 +191,7 @@ def main() -> None:
     print("-" * len(hdr))
     rows = {}
     for B in sizes:
-        rep = 3 if B <= 1000 else 2
+        rep = 3
         ts = best(lambda B=B: simulate_summaries(shared[:B], solver), rep)
         to = best(lambda B=B: simulate_summaries(own[:B], solver), rep)
         tn = numpy_batch(B)
