@@ -14,7 +14,10 @@ against a shared sine/cosine basis (angle addition)::
     q̇0_r(t) = Σ_k [a_rk cos φ_rk] ω_k cos ω_k t − [a_rk sin φ_rk] ω_k sin ω_k t
 
 so runs that share their frequencies (a Monte Carlo over phases, a sweep over speed) share
-the basis; a sweep that does not touch the excitation shares the samples themselves.
+the basis; a sweep that does not touch the excitation shares the samples themselves. When
+every run's road has the same frequencies, the kernel does the product itself, a lane group
+and 128 steps at a time, so the road of many runs is never stored
+(:class:`ridetherm.integrate.LaneRoad`).
 
 >>> from ridetherm.scenario import paper_scenario
 >>> s = paper_scenario("ice")
