@@ -372,8 +372,9 @@ _NV = _Q + 18
 _TOPO_ANY = 0
 _TOPO_PAPER = 1
 #: Output steps per block of a road synthesised inside the kernel (:class:`LaneRoad`): the
-#: block's samples (2 · 128 + 1 rows of 2 · LANES values, 263 kB) and basis rows (≈340 kB at
-#: 83 harmonics) stay in the core's L2 cache; measured, not derived (bench/README.md).
+#: block's samples (at one internal step per output step 2 · 128 + 1 rows of 2 · LANES
+#: values, 263 kB) and basis rows (≈340 kB at 83 harmonics) stay in the core's L2 cache;
+#: 64 and 256 measured within ±2 % (bench/README.md).
 _SUB_STEPS = 128
 # contraction to FMA only: NaN and inf keep their meaning (divergence detection needs them)
 _FM = {"contract"}
