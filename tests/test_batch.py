@@ -343,6 +343,26 @@ def test_lane_kernel_general_layout_equals_the_paper_specialisation(monkeypatch)
         _close(getattr(st, name), getattr(ref, name), 1e-13)
 
 
+def test_a_quadratic_tyre_damper_takes_the_general_lane_kernel():
+    """The paper specialisation assumes eq. 1's linear tyre damper: a paper chain whose tyre
+    damper has a quadratic term runs in the general form, and equals single runs."""
+    s = _short(paper_scenario("ice"), steps=400)
+    case, solver = build(s)
+    tyre, *rest = case.chain.elements
+    cases = []
+    for c2 in (0.0, 500.0):
+        quad = Element(tyre.name, tyre.spring, DamperLaw((tyre.damper.coefficients[0], c2)))
+        chain = Chain(case.chain.masses, (quad, *rest), case.chain.mass_names, case.chain.forced)
+        cases.append(Case(chain, case.road, case.force))
+    masses, spring, damper, forced, _, _ = pack_cases(cases)
+    params = pack_lanes(masses, spring, damper, forced)
+    assert integrate.lane_topology(params[:1]) == integrate._TOPO_PAPER
+    assert integrate.lane_topology(params) == integrate._TOPO_ANY
+    fast = simulate_summaries(cases, solver)
+    _same_summaries(fast, simulate(cases, solver, store=False))
+    assert not np.isclose(fast.energy[0, 0], fast.energy[1, 0], rtol=1e-3)  # it matters
+
+
 def test_runs_with_their_own_frequencies_equal_single_runs():
     """Roads and forces whose harmonics differ between runs (frequency families, not one
     shared basis) go into the right lanes: sweep over the engine speed and the road's harmonic

@@ -367,7 +367,8 @@ _S = _T + 6  # running stage sum k1 + 2 k2 + 2 k3 (10)
 _Q = _S + 10  # a second copy of 1/m and the element laws (parameters 0-17), see _lane_f
 _NV = _Q + 18
 #: Chain layouts the lane kernel is specialised for (compile-time constants).
-#: ``_TOPO_PAPER``: three masses, the force on the top one (eqs. 1–3), every element real;
+#: ``_TOPO_PAPER``: three masses, the force on the top one, a linear tyre damper (eqs. 1–3),
+#: every element real;
 #: ``_TOPO_ANY``: any chain of up to three masses, through the weights of :func:`pack_lanes`.
 _TOPO_ANY = 0
 _TOPO_PAPER = 1
@@ -390,7 +391,8 @@ def _lane_f(w, r, src, X, topo, prow):  # pragma: no cover - compiled
     one, the compiler kept them in registers across both stages and spilled about 20 other
     values to the stack an iteration (1.05× slower, bench/README.md).
 
-    With ``topo == _TOPO_PAPER`` the force acts on the top mass (``fw = 0, 0, 1``, not read).
+    With ``topo == _TOPO_PAPER`` the force acts on the top mass (``fw = 0, 0, 1``) and the
+    tyre damper is linear (``c12 = 0``); neither is read.
     """
     C = _C
     P = prow * C
@@ -416,7 +418,6 @@ def _lane_f(w, r, src, X, topo, prow):  # pragma: no cover - compiled
     k32 = w[P + 10 * C + r]
     k33 = w[P + 11 * C + r]
     c11 = w[P + 12 * C + r]
-    c12 = w[P + 13 * C + r]
     c21 = w[P + 14 * C + r]
     c22 = w[P + 15 * C + r]
     c31 = w[P + 16 * C + r]
@@ -428,7 +429,11 @@ def _lane_f(w, r, src, X, topo, prow):  # pragma: no cover - compiled
     D3 = q3 - q2
     V3 = v3 - v2
     # damper (c2 |Ḋ| + c1) Ḋ: the quadratic-sign law branch-free as Ḋ |Ḋ|
-    fd1 = (c12 * abs(V1) + c11) * V1
+    if topo == _TOPO_PAPER:  # eq. 1: the tyre damper is linear (c12 = 0, not read)
+        fd1 = c11 * V1
+    else:
+        c12 = w[P + 13 * C + r]
+        fd1 = (c12 * abs(V1) + c11) * V1
     fd2 = (c22 * abs(V2) + c21) * V2
     fd3 = (c32 * abs(V3) + c31) * V3
     # spring, Horner: ((k3 D + k2) D + k1) D
@@ -1017,8 +1022,13 @@ def _as_lanes(a: np.ndarray, name: str, B: int, m: int, parts: int = 1) -> np.nd
 
 def lane_topology(params: np.ndarray) -> int:
     """The specialisation of the lane kernel these packed chains take: the paper's layout
-    (three real masses, force on the top one) or the general weighted form."""
-    paper = np.all(params[:, 18:21] == (0.0, 0.0, 1.0)) and np.all(params[:, 21:24] == 1.0)
+    (three real masses, force on the top one, linear tyre damper as in eq. 1) or the general
+    weighted form."""
+    paper = (
+        np.all(params[:, 18:21] == (0.0, 0.0, 1.0))
+        and np.all(params[:, 21:24] == 1.0)
+        and np.all(params[:, 13] == 0.0)
+    )
     return _TOPO_PAPER if paper else _TOPO_ANY
 
 
