@@ -138,6 +138,33 @@ def test_failed_runs_are_marked_and_the_others_kept():
     assert "non-finite" in fast.messages[1]
 
 
+@pytest.mark.parametrize("quantity", ["deflection", "rate"])
+def test_bounds_between_the_largest_element_and_the_root_sum_square(quantity):
+    """The lane kernel first checks the sum of squares over the elements, then each element:
+    a bound every element stays within, but their root sum square does not, stops nothing;
+    one just below the largest element stops the run at the same output step as the general
+    kernel's check of each element."""
+    s = _short(paper_scenario("ice"), steps=400)
+    case, solver = build(s)
+    one = simulate(case, solver)
+    base, x = (one.q0, one.q) if quantity == "deflection" else (one.q0_dot, one.v)
+    D = np.diff(np.concatenate([base[0][:, None], x[0]], axis=1), axis=1)  # (T, elements)
+    largest, rss = np.abs(D).max(), np.sqrt((D**2).sum(axis=1)).max()
+    bound = 0.5 * (largest + rss)
+    assert largest < bound < rss  # the case this test is about
+    field = "max_deflection" if quantity == "deflection" else "max_rate"
+    cases = [case, case]
+    for b, ok in ((bound, True), (0.999 * largest, False)):
+        sv = dataclasses.replace(solver, **{field: b})
+        fast, ref = simulate_summaries(cases, sv), simulate(cases, sv, store=False)
+        assert fast.success.tolist() == ref.success.tolist() == [ok, ok]
+        if ok:
+            _same_summaries(fast, ref)
+        else:
+            np.testing.assert_array_equal(fast.fail_time, ref.fail_time)
+            np.testing.assert_array_equal(fast.fail_element, ref.fail_element)
+
+
 def test_monte_carlo_streams_are_reproducible_and_independent():
     s = _short(paper_scenario("ice"), steps=300)
     a = monte_carlo(s, 12, seed=7)

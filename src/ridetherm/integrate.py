@@ -460,7 +460,12 @@ def _lane_f(w, r, src, X, topo, prow):  # pragma: no cover - compiled
 @nb.njit(cache=True, inline="always", fastmath=_FM)
 def _lane_sample(w, r, P1, P2, P3, D1, V1, D2, V2, D3, V3, bd, bv, topo):  # pragma: no cover
     """Add one output sample's power (eq. 9) to the sums of lane ``r``; True if it is within
-    the bounds (NaN compares false, so a non-finite lane fails too; bounds are finite)."""
+    the conservative bounds ``Σ D_i² <= bd`` and ``Σ Ḋ_i² <= bv`` (``bd``, ``bv``: the squared
+    bounds, finite), which imply ``|D_i|`` and ``|Ḋ_i|`` within theirs. NaN compares false
+    and inf exceeds them, so a non-finite lane is flagged too. A flagged lane is checked
+    element by element by :func:`_lane_classify`, which tells a failure from a false alarm;
+    the sums cost 9 operations against 15 for the six element checks (1.03×,
+    bench/README.md)."""
     C = _C
     w[(_SP + 0) * C + r] += P1
     w[(_SP + 1) * C + r] += P2
@@ -475,26 +480,19 @@ def _lane_sample(w, r, P1, P2, P3, D1, V1, D2, V2, D3, V3, bd, bv, topo):  # pra
         V2 *= e2
         D3 *= e3
         V3 *= e3
-    return (
-        (abs(D1) <= bd)
-        & (abs(V1) <= bv)
-        & (abs(D2) <= bd)
-        & (abs(V2) <= bv)
-        & (abs(D3) <= bd)
-        & (abs(V3) <= bv)
-    )
+    return (D1 * D1 + D2 * D2 + D3 * D3 <= bd) & (V1 * V1 + V2 * V2 + V3 * V3 <= bv)
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_body(w, r, ht, stage, src, X, topo, output, bound_d, bound_v, prow):  # pragma: no cover
+def _lane_body(w, r, ht, stage, src, X, topo, output, bd2, bv2, prow):  # pragma: no cover
     """One RK4 stage of lane ``r``: the derivative at the state in rows ``src`` and the
     excitation at offset ``X``, added to the running stage sum; stages 0–2 write the next
     trial state ``y + ht k``, stage 3 the new state. Arithmetic as :func:`_rk4_chunk`;
     parameters from rows ``prow`` (see :func:`_lane_f`).
 
     With ``output`` (stage 0 only) the state is an output sample: its power — the stage's
-    own ``Ḋ F_d`` — goes to the sums and the lane is flagged if out of bounds; returns 1 if
-    flagged.
+    own ``Ḋ F_d`` — goes to the sums and the lane is flagged if beyond the squared bounds
+    ``bd2``, ``bv2`` (see :func:`_lane_sample`); returns 1 if flagged.
     """
     C = _C
     h6 = ht / 6.0  # used by the last stage, where ht = h
@@ -503,7 +501,7 @@ def _lane_body(w, r, ht, stage, src, X, topo, output, bound_d, bound_v, prow):  
     )
     bad = 0
     if output:
-        ok = _lane_sample(w, r, a7, a8, a9, D1, V1, D2, V2, D3, V3, bound_d, bound_v, topo)
+        ok = _lane_sample(w, r, a7, a8, a9, D1, V1, D2, V2, D3, V3, bd2, bv2, topo)
         w[_BAD * C + r] = 0.0 if ok else 1.0
         # an integer count: a floating-point reduction would keep the loop from vectorising
         bad = 0 if ok else 1
@@ -562,7 +560,7 @@ def _lane_start(w, nl, h, topo):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_close(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - compiled
+def _lane_close(w, nl, h, topo, output, bd2, bv2):  # pragma: no cover - compiled
     """Stage 3 of a step and, in the same loop, stage 0 of the next one at the new state
     (the excitation at the step's end, row 6, is the next step's start), so the new state,
     the parameters and the excitation are reused from registers. With ``output`` the new
@@ -572,12 +570,12 @@ def _lane_close(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover -
     nbad = 0
     for r in range(nl):
         _lane_body(w, r, h, 3, _T, X, topo, False, 0.0, 0.0, _P)
-        nbad += _lane_body(w, r, 0.5 * h, 0, _Y, X, topo, output, bound_d, bound_v, _Q)
+        nbad += _lane_body(w, r, 0.5 * h, 0, _Y, X, topo, output, bd2, bv2, _Q)
     return nbad
 
 
 @nb.njit(cache=True, inline="always", fastmath=_FM)
-def _lane_step(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - compiled
+def _lane_step(w, nl, h, topo, output, bd2, bv2):  # pragma: no cover - compiled
     """One RK4 step for lanes 0 … nl-1 whose stage 0 is done (by :func:`_lane_start` or the
     previous step); it ends with stage 0 of the next step. ``output``: the step ends on an
     output sample; returns the number of lanes flagged there.
@@ -591,14 +589,15 @@ def _lane_step(w, nl, h, topo, output, bound_d, bound_v):  # pragma: no cover - 
         _lane_body(w, r, 0.5 * h, 1, _T, X, topo, False, 0.0, 0.0, _P)
         _lane_body(w, r, h, 2, _T, X, topo, False, 0.0, 0.0, _Q)
     if output:
-        return _lane_close(w, nl, h, topo, True, bound_d, bound_v)
-    return _lane_close(w, nl, h, topo, False, bound_d, bound_v)
+        return _lane_close(w, nl, h, topo, True, bd2, bv2)
+    return _lane_close(w, nl, h, topo, False, bd2, bv2)
 
 
 @nb.njit(cache=True)
 def _lane_classify(w, r, n_el, bound_d, bound_v, xo):  # pragma: no cover - compiled
     """First failing element of lane ``r`` (state rows ``_Y``, excitation rows ``_X + xo``)
-    and the kind of failure (as :func:`_rk4_chunk`)."""
+    and the kind of failure (as :func:`_rk4_chunk`); ``(-1, STATUS_OK)`` if every element is
+    within its bounds (a false alarm of the conservative check of :func:`_lane_sample`)."""
     C = _C
     for i in range(n_el):
         if i == 0:
@@ -611,7 +610,7 @@ def _lane_classify(w, r, n_el, bound_d, bound_v, xo):  # pragma: no cover - comp
             return i, STATUS_NONFINITE
         if abs(D) > bound_d or abs(V) > bound_v:
             return i, STATUS_BOUND
-    return max(n_el - 1, 0), STATUS_NONFINITE
+    return -1, STATUS_OK
 
 
 @nb.njit(cache=True)
@@ -646,11 +645,15 @@ def _lanes_fill(w, exc, g, j, row, nl, part, parts):  # pragma: no cover - compi
 def _lanes_fail(
     w, nl, b0, n_el, bound_d, bound_v, xo, step, status, fail_step, fail_element
 ):  # pragma: no cover
-    """Record and park the lanes flagged at output step ``step``."""
+    """Record and park the lanes flagged at output step ``step`` that fail; clear the flag of
+    the others."""
     for r in range(nl):
         b = b0 + r
         if w[_BAD * _C + r] != 0.0 and status[b] == 0:
             el, kind = _lane_classify(w, r, n_el, bound_d, bound_v, xo)
+            if kind == STATUS_OK:
+                w[_BAD * _C + r] = 0.0
+                continue
             status[b] = kind
             fail_step[b] = step
             fail_element[b] = el
@@ -724,6 +727,9 @@ def _lanes_group(
     road = local if synth else exc_road
     gr = g - g if synth else g  # the road's lane group: 0 of g's integer type, or g
     m = basis.shape[0]
+    big = np.finfo(np.float64).max
+    bd2 = min(bound_d * bound_d, big)  # squared bounds of the conservative check
+    bv2 = min(bound_v * bound_v, big)
     for s in range(n_out):
         for sub in range(substeps):
             i = s * substeps + sub
@@ -744,7 +750,7 @@ def _lanes_group(
             if i == 0:  # stage 0 of the chunk's first step
                 _lane_start(w, nl, h, topo)
             out = sub == substeps - 1
-            nbad = _lane_step(w, nl, h, topo, out, bound_d, bound_v)
+            nbad = _lane_step(w, nl, h, topo, out, bd2, bv2)
             if nbad > 0:
                 _lanes_fail(w, nl, b0, n_el, bound_d, bound_v, 6, step0 + s + 1, status,
                             fail_step, fail_element)  # fmt: skip
