@@ -266,15 +266,17 @@ def pack_cases(cases: Sequence[Case]):
     ns = max(p.spring.shape[1] for p in packs)
     nd = max(p.damper.shape[1] for p in packs)
     B = len(cases)
-    masses = np.empty((B, n))
-    spring = np.zeros((B, n, ns))
-    damper = np.zeros((B, n, nd))
-    forced = np.empty(B, dtype=np.int64)
-    for b, p in enumerate(packs):
-        masses[b] = p.masses
-        spring[b, :, : p.spring.shape[1]] = p.spring
-        damper[b, :, : p.damper.shape[1]] = p.damper
-        forced[b] = p.forced
+    masses = np.stack([p.masses for p in packs]).astype(float, copy=False)
+    forced = np.fromiter((p.forced for p in packs), dtype=np.int64, count=B)
+    if all(p.spring.shape[1] == ns and p.damper.shape[1] == nd for p in packs):
+        spring = np.stack([p.spring for p in packs]).astype(float, copy=False)
+        damper = np.stack([p.damper for p in packs]).astype(float, copy=False)
+    else:  # laws of different lengths: zero-padded
+        spring = np.zeros((B, n, ns))
+        damper = np.zeros((B, n, nd))
+        for b, p in enumerate(packs):
+            spring[b, :, : p.spring.shape[1]] = p.spring
+            damper[b, :, : p.damper.shape[1]] = p.damper
     # runs that share their excitation objects share one row of the sampled excitation
     rows: dict[tuple[int, int], int] = {}
     uniq: list[Case] = []
