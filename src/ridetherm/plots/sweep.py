@@ -38,6 +38,15 @@ def _values(r: SweepResult, quantity: str, i: int) -> np.ndarray:
     return np.where(r.success, getattr(r, quantity)[..., i], np.nan)
 
 
+def _decades(v: np.ndarray) -> tuple[float, float] | None:
+    """The finite range of ``v`` if it is positive and spans more than 30× (then drawn on a
+    log scale), else ``None``."""
+    finite = v[np.isfinite(v)]
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 30:
+        return float(finite.min()), float(finite.max())
+    return None
+
+
 def _label(r: SweepResult, a: int) -> str:
     return f"{r.fields[a]} [{r.units[a]}]" if r.units[a] else r.fields[a]
 
@@ -66,8 +75,7 @@ def plot_sweep_line(
     ax.plot(r.values[0], y, marker="o", ms=2.5, lw=1.0, label=r.element_names[i])
     ax.set_xlabel(_label(r, 0))
     ax.set_ylabel(f"{name}, {r.element_names[i]} [{unit}]")
-    finite = y[np.isfinite(y)]
-    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 30:
+    if _decades(y):
         ax.set_yscale("log")
     ax.grid(True, lw=0.3)
     return fig
@@ -93,10 +101,8 @@ def plot_sweep_map(
     fig, ax = _axes(ax)
     z = _values(r, quantity, i)
     name, unit = _QUANTITY[quantity]
-    finite = z[np.isfinite(z)]
-    norm = None
-    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 30:
-        norm = LogNorm(finite.min(), finite.max())
+    span = _decades(z)
+    norm = LogNorm(*span) if span else None
     mesh = ax.pcolormesh(r.values[0], r.values[1], z.T, shading="nearest", norm=norm)
     fig.colorbar(mesh, ax=ax, label=f"{name} [{unit}]")
     ax.set_xlabel(_label(r, 0))
