@@ -37,7 +37,7 @@ from ridetherm.excitation.harmonic import HarmonicSeries
 from ridetherm.excitation.road import track_phases, wheel_inputs
 from ridetherm.io.scenario import build, load_scenario, paper_scenario
 from ridetherm.solve.adaptive import solve_adaptive
-from ridetherm.solve.codegen import LANES, flops_per_step
+from ridetherm.solve.codegen import flops_per_step
 from ridetherm.solve.engine import Case, Solver, simulate, threads
 from ridetherm.solve.kernels import kernel_module
 from ridetherm.solve.topology import pack, stacked, topology_of
@@ -117,7 +117,7 @@ def kernel_alone(case: Case, B: int, steps: int, repeat: int) -> float:
     xsh = np.ascontiguousarray(np.stack(cols, axis=1))
     nq = xsh.shape[1]
     src = np.stack([np.zeros(nq, np.int64), np.arange(nq)], axis=1).copy()
-    G = -(-B // LANES)
+    G = -(-B // mod.L)  # lane groups (runs per group: codegen.lanes)
     n_threads = threads()
     pool = ThreadPoolExecutor(n_threads)
 

@@ -16,8 +16,8 @@ needed — as the function ``rhs`` (the adaptive cross-check calls it through ``
 inline in the stage loops of ``run_groups`` —, so every integrator evaluates the same
 arithmetic in the same order.
 
-``run_groups`` integrates lane groups of :data:`LANES` runs with classic RK4. A group keeps its
-state, parameters and stage values in one flat local buffer, a row of ``LANES`` values per
+``run_groups`` integrates lane groups of runs (:func:`lanes` of them) with classic RK4. A group
+keeps its state, parameters and stage values in one flat local buffer, a row of lane values per
 quantity, so the arithmetic vectorises across the runs; the stages run as loops over the
 lanes, two stages a loop (1–2, then 3 with the next step's stage 0), each of which fits the
 registers. Its excitation comes in blocks of :data:`SUB_STEPS` steps from a group-local buffer
@@ -46,11 +46,18 @@ __all__ = [
     "Filter",
     "flops_per_step",
     "kernel_source",
+    "lanes",
     "source_version",
 ]
 
-#: Runs integrated side by side in one local buffer (one SIMD-friendly group).
+#: Runs integrated side by side in one local buffer at most (one SIMD-friendly group); the
+#: runs per batch are a multiple of it.
 LANES = 64
+#: Bytes a lane group's buffer may take: the buffer is read and written at every stage, and
+#: once it outgrows the core's L1 data cache (48 KiB on the machines of bench/README.md) every
+#: stage waits on L2. A vehicle whose rows do not fit 64 lanes in it gets 32 or 16 lanes: the
+#: paper's chain with the ride observer and the full car ran 1.7–2 times faster so.
+L1_BUDGET = 40 * 1024
 #: Steps per block of excitation samples: a block (2 · 128 + 1 samples of every column and
 #: lane) and the synthesis basis rows stay in the core's L2 cache (bench/README.md).
 SUB_STEPS = 128
@@ -127,7 +134,7 @@ RIDE_SUMS = 3
 
 
 class _Layout:
-    """Row offsets of the lane buffer (each row holds LANES values)."""
+    """Row offsets of the lane buffer (each row holds ``lanes`` values)."""
 
     def __init__(self, t: Topology, f: Filter | None = None) -> None:
         n, m = t.n_dof, t.n_element
@@ -157,6 +164,9 @@ class _Layout:
             at += size
         self.rows = rows
         self.nv = at
+        # the most lanes (of 64, 32, 16) whose buffer stays in L1_BUDGET; 16 at the least,
+        # two 512-bit vectors a row
+        self.lanes = next((n for n in (LANES, LANES // 2) if 8 * at * n <= L1_BUDGET), LANES // 4)
 
 
 def _weighted(w: float | None, var: str, par: str) -> str:
@@ -265,15 +275,15 @@ def _inline(
     local names given), the excitation from the rows of point ``ex`` (0, 1, 2: the step's
     start, middle, end), the parameters from rows ``prow``. Defines ``k{tag}_i`` (derivatives)
     and ``dv{tag}_i`` (deformations)."""
-    R = lay.rows
+    R, L = lay.rows, lay.lanes
     if isinstance(state, str):
-        lines = [f"{indent}y{i}{tag} = w[{(R[state] + i) * LANES} + r]" for i in range(lay.ny)]
+        lines = [f"{indent}y{i}{tag} = w[{(R[state] + i) * L} + r]" for i in range(lay.ny)]
         y = [f"y{i}{tag}" for i in range(lay.ny)]
     else:
         lines, y = [], list(state)
     X = lay.rows["X"] + ex * t.n_excitation
-    x = [f"w[{(X + c) * LANES} + r]" for c in range(t.n_excitation)]
-    p = [f"w[{(R[prow] + k) * LANES} + r]" for k in range(lay.npar)]
+    x = [f"w[{(X + c) * L} + r]" for c in range(t.n_excitation)]
+    p = [f"w[{(R[prow] + k) * L} + r]" for k in range(lay.npar)]
     n = t.n_dof
     body, derivs, checks = _rhs_body(t, y[:n], y[n : 2 * n], x, p, indent, tag, f, y[2 * n :])
     lines += body
@@ -301,19 +311,19 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
     from one copy the compiler keeps them in registers across both stages and spills other
     values instead (bench/README.md).
     """
-    R, ny, na, nd, m = lay.rows, lay.ny, lay.na, lay.nd, t.n_element
+    R, L, ny, na, nd, m = lay.rows, lay.lanes, lay.ny, lay.na, lay.nd, t.n_element
     i16, i20 = " " * 16, " " * 20
     st0 = [f"{i16}for r in range(nl):"]
     st0 += _inline(t, lay, "Y", 0, "P", i20, "a", f)
-    st0 += [f"{i20}w[{(R['S'] + i) * LANES} + r] = ka_{i}" for i in range(nd)]
+    st0 += [f"{i20}w[{(R['S'] + i) * L} + r] = ka_{i}" for i in range(nd)]
     st0 += [
-        f"{i20}w[{(R['T'] + i) * LANES} + r] = w[{(R['Y'] + i) * LANES} + r] + hh * ka_{i}"
+        f"{i20}w[{(R['T'] + i) * L} + r] = w[{(R['Y'] + i) * L} + r] + hh * ka_{i}"
         for i in range(ny)
     ]
-    st0 += [f"{i20}w[{(R['PO'] + e) * LANES} + r] = ka_{ny + 1 + e}" for e in range(m)]
+    st0 += [f"{i20}w[{(R['PO'] + e) * L} + r] = ka_{ny + 1 + e}" for e in range(m)]
     if f is not None:  # the state's deformations and forces, for the t = 0 sample
-        st0 += [f"{i20}w[{(R['DO'] + e) * LANES} + r] = dva_{e}" for e in range(m)]
-        st0 += [f"{i20}w[{(R['FO'] + e) * LANES} + r] = F{e}a" for e in range(m)]
+        st0 += [f"{i20}w[{(R['DO'] + e) * L} + r] = dva_{e}" for e in range(m)]
+        st0 += [f"{i20}w[{(R['FO'] + e) * L} + r] = F{e}a" for e in range(m)]
 
     if not _fused(lay):  # one stage per loop: a large vehicle's stage fills the registers alone
         s12 = []
@@ -321,78 +331,74 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
             s12 += [f"{i16}for r in range(nl):"]
             s12 += _inline(t, lay, "T", 1, prow, i20, "a", f)
             s12 += [
-                f"{i20}w[{(R['S'] + i) * LANES} + r] = w[{(R['S'] + i) * LANES} + r] + 2.0 * ka_{i}"
+                f"{i20}w[{(R['S'] + i) * L} + r] = w[{(R['S'] + i) * L} + r] + 2.0 * ka_{i}"
                 for i in range(nd)
             ]
             s12 += [
-                f"{i20}w[{(R['T'] + i) * LANES} + r] = w[{(R['Y'] + i) * LANES} + r] "
-                f"+ {hx} * ka_{i}"
+                f"{i20}w[{(R['T'] + i) * L} + r] = w[{(R['Y'] + i) * L} + r] + {hx} * ka_{i}"
                 for i in range(ny)
             ]
     else:
         s12 = [f"{i16}for r in range(nl):"]
         s12 += _inline(t, lay, "T", 1, "P", i20, "a", f)
-        s12 += [f"{i20}t{i} = w[{(R['Y'] + i) * LANES} + r] + hh * ka_{i}" for i in range(ny)]
+        s12 += [f"{i20}t{i} = w[{(R['Y'] + i) * L} + r] + hh * ka_{i}" for i in range(ny)]
         s12 += _inline(t, lay, [f"t{i}" for i in range(ny)], 1, "P2", i20, "b", f)
         s12 += [
-            f"{i20}w[{(R['S'] + i) * LANES} + r] = (w[{(R['S'] + i) * LANES} + r] "
+            f"{i20}w[{(R['S'] + i) * L} + r] = (w[{(R['S'] + i) * L} + r] "
             f"+ 2.0 * ka_{i}) + 2.0 * kb_{i}"
             for i in range(nd)
         ]
         s12 += [
-            f"{i20}w[{(R['T'] + i) * LANES} + r] = w[{(R['Y'] + i) * LANES} + r] + h * kb_{i}"
+            f"{i20}w[{(R['T'] + i) * L} + r] = w[{(R['Y'] + i) * L} + r] + h * kb_{i}"
             for i in range(ny)
         ]
 
     s30 = [f"{i16}for r in range(nl):"]
     s30 += _inline(t, lay, "T", 2, "P", i20, "a", f)
     for i in range(ny):
-        y_i, s_i = (R["Y"] + i) * LANES, (R["S"] + i) * LANES
+        y_i, s_i = (R["Y"] + i) * L, (R["S"] + i) * L
         s30.append(f"{i20}n{i} = w[{y_i} + r] + h6 * (w[{s_i} + r] + ka_{i})")
-        s30.append(f"{i20}w[{(R['Y'] + i) * LANES} + r] = n{i}")
+        s30.append(f"{i20}w[{(R['Y'] + i) * L} + r] = n{i}")
     for a in range(na):
         i = ny + a
-        s30.append(
-            f"{i20}w[{(R['A'] + a) * LANES} + r] += h6 * (w[{(R['S'] + i) * LANES} + r] + ka_{i})"
-        )
+        s30.append(f"{i20}w[{(R['A'] + a) * L} + r] += h6 * (w[{(R['S'] + i) * L} + r] + ka_{i})")
     if not _fused(lay):  # stage 3 alone; the next stage 0 in a loop of its own, from Y
         s30 += [f"{i16}for r in range(nl):"]
-        s30 += [f"{i20}n{i} = w[{(R['Y'] + i) * LANES} + r]" for i in range(ny)]
+        s30 += [f"{i20}n{i} = w[{(R['Y'] + i) * L} + r]" for i in range(ny)]
     s30 += _inline(t, lay, [f"n{i}" for i in range(ny)], 2, "P2", i20, "b", f)
-    s30 += [f"{i20}w[{(R['S'] + i) * LANES} + r] = kb_{i}" for i in range(nd)]
-    s30 += [f"{i20}w[{(R['T'] + i) * LANES} + r] = n{i} + hh * kb_{i}" for i in range(ny)]
+    s30 += [f"{i20}w[{(R['S'] + i) * L} + r] = kb_{i}" for i in range(nd)]
+    s30 += [f"{i20}w[{(R['T'] + i) * L} + r] = n{i} + hh * kb_{i}" for i in range(ny)]
     # the new state's power; summed (weight ow = 1) where it is an output sample
     for e in range(m):
         pe = f"kb_{ny + 1 + e}"
-        s30.append(f"{i20}w[{(R['PO'] + e) * LANES} + r] = {pe}")
-        s30.append(f"{i20}w[{(R['SP'] + e) * LANES} + r] += ow * {pe}")
-        s30.append(f"{i20}w[{(R['SP'] + m + e) * LANES} + r] += ow * {pe} * {pe}")
+        s30.append(f"{i20}w[{(R['PO'] + e) * L} + r] = {pe}")
+        s30.append(f"{i20}w[{(R['SP'] + e) * L} + r] += ow * {pe}")
+        s30.append(f"{i20}w[{(R['SP'] + m + e) * L} + r] += ow * {pe} * {pe}")
     if f is not None:  # the ride observer: the filter output and every element's D and F
         sp = R["SP"] + 2 * m
         yw = " + ".join(f"{c!r} * n{2 * t.n_dof + k}" for k, c in enumerate(f.C) if c != 0.0)
         s30.append(f"{i20}yw = {yw or '0.0'}")
         s30.append(f"{i20}yw2 = yw * yw")
-        s30.append(f"{i20}w[{sp * LANES} + r] += ow * yw2")
-        s30.append(f"{i20}w[{(sp + 1) * LANES} + r] += ow * yw2 * yw2")
-        s30.append(f"{i20}w[{(sp + 2) * LANES} + r] = max(w[{(sp + 2) * LANES} + r], ow * abs(yw))")
+        s30.append(f"{i20}w[{sp * L} + r] += ow * yw2")
+        s30.append(f"{i20}w[{(sp + 1) * L} + r] += ow * yw2 * yw2")
+        s30.append(f"{i20}w[{(sp + 2) * L} + r] = max(w[{(sp + 2) * L} + r], ow * abs(yw))")
         for e in range(m):
             o = sp + RIDE_SUMS
-            s30.append(f"{i20}w[{(R['DO'] + e) * LANES} + r] = dvb_{e}")
-            s30.append(f"{i20}w[{(R['FO'] + e) * LANES} + r] = F{e}b")
-            s30.append(f"{i20}w[{(o + e) * LANES} + r] += ow * dvb_{e} * dvb_{e}")
+            s30.append(f"{i20}w[{(R['DO'] + e) * L} + r] = dvb_{e}")
+            s30.append(f"{i20}w[{(R['FO'] + e) * L} + r] = F{e}b")
+            s30.append(f"{i20}w[{(o + e) * L} + r] += ow * dvb_{e} * dvb_{e}")
             s30.append(
-                f"{i20}w[{(o + m + e) * LANES} + r] = max(w[{(o + m + e) * LANES} + r], "
-                f"ow * abs(dvb_{e}))"
+                f"{i20}w[{(o + m + e) * L} + r] = max(w[{(o + m + e) * L} + r], ow * abs(dvb_{e}))"
             )
-            s30.append(f"{i20}w[{(o + 2 * m + e) * LANES} + r] += ow * F{e}b")
-            s30.append(f"{i20}w[{(o + 3 * m + e) * LANES} + r] += ow * F{e}b * F{e}b")
+            s30.append(f"{i20}w[{(o + 2 * m + e) * L} + r] += ow * F{e}b")
+            s30.append(f"{i20}w[{(o + 3 * m + e) * L} + r] += ow * F{e}b * F{e}b")
     # Σ D² ≤ bd² and Σ Ḋ² ≤ bv² imply every |D_e| ≤ bd and |Ḋ_e| ≤ bv; NaN compares false and
     # inf exceeds the bound, so a non-finite lane is flagged too. A flagged lane is checked
     # element by element (classify), which tells a failure from a false alarm.
     dd = " + ".join(f"dvb_{e} * dvb_{e}" for e in range(m))
     vv = " + ".join(f"dvb_{m + e} * dvb_{m + e}" for e in range(m))
     s30.append(f"{i20}ok = ({dd} <= bd2) & ({vv} <= bv2)")
-    s30.append(f"{i20}w[{(R['BAD']) * LANES} + r] = 0.0 if ok else 1.0")
+    s30.append(f"{i20}w[{(R['BAD']) * L} + r] = 0.0 if ok else 1.0")
     # an integer count: a floating-point reduction would keep the loop from vectorising
     s30.append(f"{i20}nbad += 0 if ok else 1")
     return {"stage0": st0, "stages12": s12, "stage30": s30}
@@ -452,6 +458,11 @@ def _rhs_functions(t: Topology, lay: _Layout, f: Filter | None) -> list[str]:
     return out
 
 
+def lanes(t: Topology, f: Filter | None = None) -> int:
+    """Runs per lane group of the kernel of topology ``t`` (with the ride observer ``f``)."""
+    return _Layout(t, f).lanes
+
+
 def flops_per_step(t: Topology, f: Filter | None = None) -> int:
     """Floating-point operations of one RK4 step of one run (an FMA counts two), counted in
     the generated lane loops of a step (stages 1–2, stage 3 with the next stage 0 and its
@@ -485,7 +496,7 @@ import numba as nb
 import numpy as np
 
 FM = {{"contract"}}  # fused multiply-add only: NaN and inf keep their meaning
-L = {LANES}
+L = {lay.lanes}
 SUB = {SUB_STEPS}
 NY, NA, ND, NE, NQ, NPAR, NV = {lay.ny}, {lay.na}, {lay.nd}, {t.n_element}, \\
     {t.n_excitation}, {lay.npar}, {lay.nv}

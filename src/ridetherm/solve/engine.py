@@ -582,7 +582,8 @@ def _batch(
     if ride is not None:  # the comfort point's weights follow the topology's parameters
         params = np.ascontiguousarray(np.concatenate([params, st.comfort[st.index]], axis=1))
     B = len(cases)
-    G = -(-B // LANES)
+    lanes = kernel.L  # runs per lane group (fewer for a large vehicle: codegen.lanes)
+    G = -(-B // lanes)
     N, k, dt, h = solver.steps, solver.substeps, solver.dt, solver.h
     nf = 0 if ride is None else ride.order
     ny, na, ne, nq = 2 * topo.n_dof + nf, 1 + topo.n_element, topo.n_element, topo.n_excitation
@@ -598,7 +599,7 @@ def _batch(
     K_pr = max([s.frequencies.size for c in cols if c.kind == 1 for s in c.series], default=0)
     per_sample = 8 * (
         n_kind[0] * (3 + 4 * K_sh / 256)  # shared samples and their temporaries
-        + n_kind[1] * G * LANES * (4 + 4 * K_pr / 256)  # per run, ditto
+        + n_kind[1] * G * lanes * (4 + 4 * K_pr / 256)  # per run, ditto
         + (6 * synth_f.size if synth_f is not None else 0)
     )  # synthesis basis
     per_step = 2 * k * per_sample + (8 * 2 * B * (ny + ne) if store else 0)
@@ -608,13 +609,13 @@ def _batch(
 
     coef = np.zeros((0, 1, 1))
     if synth_f is not None:  # per lane group: the coefficients of its runs, column by column
-        coef = np.zeros((G, 2 * synth_f.size, n_kind[2] * LANES))
+        coef = np.zeros((G, 2 * synth_f.size, n_kind[2] * lanes))
         for c in cols:
             if c.kind == 2:
-                pad = np.zeros((2 * synth_f.size, G * LANES))
+                pad = np.zeros((2 * synth_f.size, G * lanes))
                 pad[:, :B] = coefficients(c.series)[:, int(c.rate)].T
-                coef[:, :, c.index * LANES : (c.index + 1) * LANES] = pad.reshape(
-                    -1, G, LANES
+                coef[:, :, c.index * lanes : (c.index + 1) * lanes] = pad.reshape(
+                    -1, G, lanes
                 ).transpose(1, 0, 2)
 
     y = np.zeros((B, ny))
@@ -634,7 +635,7 @@ def _batch(
         m = 2 * nc * k + 1
         t0, hh = s0 * dt, 0.5 * h
         xsh = np.zeros((m, max(1, n_kind[0])))
-        xpr = np.zeros((G, m, n_kind[1] * LANES)) if n_kind[1] else np.zeros((1, 1, 1))
+        xpr = np.zeros((G, m, n_kind[1] * lanes)) if n_kind[1] else np.zeros((1, 1, 1))
         shared = [c for c in cols if c.kind == 0]
         if shared:
             smp = sample([c.series[0] for c in shared], t0, hh, m, first=2 * k * s0)
@@ -643,10 +644,10 @@ def _batch(
         for c in cols:
             if c.kind == 1:
                 smp = sample(c.series, t0, hh, m, first=2 * k * s0)[:, int(c.rate)].T  # (m, B)
-                pad = np.zeros((m, G * LANES))
+                pad = np.zeros((m, G * lanes))
                 pad[:, :B] = smp
-                xpr[:, :, c.index * LANES : (c.index + 1) * LANES] = pad.reshape(
-                    m, G, LANES
+                xpr[:, :, c.index * lanes : (c.index + 1) * lanes] = pad.reshape(
+                    m, G, lanes
                 ).transpose(1, 0, 2)
         basis = (
             harmonic_basis(synth_f, t0, hh, m, first=2 * k * s0)
@@ -685,9 +686,9 @@ def _batch(
                     exc_hist[:, s0 : s0 + nc + 1, cols.index(c)] = xsh[:: 2 * k, c.index]
                 else:
                     exc_hist[:, s0 : s0 + nc + 1, cols.index(c)] = (
-                        xpr[:, :: 2 * k, c.index * LANES : (c.index + 1) * LANES]
+                        xpr[:, :: 2 * k, c.index * lanes : (c.index + 1) * lanes]
                         .transpose(0, 2, 1)
-                        .reshape(G * LANES, -1)[:B]
+                        .reshape(G * lanes, -1)[:B]
                     )
         if s0 == 0:
             u_start = xends[:, 0, 0 : 2 * topo.n_road : 2].copy()
