@@ -61,7 +61,9 @@ def main() -> None:
         "(other work on the cores slows every figure alike)"
     )
 
-    t_build, _ = best_of(lambda: [c.case(r) for c in [_Cases(s, factors)] for r in rows], args.repeat)
+    t_build, _ = best_of(
+        lambda: [c.case(r) for c in [_Cases(s, factors)] for r in rows], args.repeat
+    )
     t_heat, _ = best_of(lambda: simulate(cs, solver, store=False), args.repeat)
     t_ride, _ = best_of(
         lambda: simulate(cs, solver, store=False, ride=ride_observer()), args.repeat

@@ -498,6 +498,9 @@ def _print_design(r: Any, names: list[str]) -> None:
         if front.size <= 12
         else front[np.unique(np.linspace(0, front.size - 1, 12).round().astype(int))]
     )
+    if r.chosen >= 0 and r.chosen not in shown:  # the chosen design always among them
+        shown = np.append(shown, r.chosen)
+        shown = shown[np.argsort(Y[shown, 0], kind="stable")]
 
     def vals(i: int) -> list[str]:
         return [
@@ -525,7 +528,7 @@ def _print_design(r: Any, names: list[str]) -> None:
         "design",
         *(short if len(set(short)) == len(short) else names),
         *(_label(o) for o in objs),
-        "",
+        "note",
     )
     title = (
         f"{r.scenario.name} — non-dominated designs: {r.front.size} of "
@@ -694,7 +697,9 @@ def calibrate_cmd(
             )
             for p in params
         ]
-        cols = ("unknown", "unit", "bounds", "start", "fitted", "rel. std. error", "")
+        cols = ("unknown", "unit", "bounds", "start", "fitted", "rel. std. error", "note")
+        if not any(r[-1] for r in rows):  # no unknown at a bound: no note column
+            cols, rows = cols[:-1], [r[:-1] for r in rows]
         out.print(
             table(
                 f"{s.name} — calibration to {targets.source} ({r.nfev} runs)",
