@@ -183,6 +183,16 @@ def test_several_needs_are_listed_largest_first() -> None:
     assert msg.endswith("fix: lower solver.steps or drop --histories")
 
 
+def test_a_fixed_part_is_listed_without_a_field_value() -> None:
+    # the program's own memory has no field that drives it: no "(--memory-budget = )"
+    program = Need(451 * 10**6, "the program", "--memory-budget", "", "raise --memory-budget")
+    with pytest.raises(BudgetError) as e:
+        check([HISTORIES, program], "8 GB")
+    msg = str(e.value)
+    assert "and 451 MB of the program; the memory budget" in msg
+    assert " = )" not in msg
+
+
 def test_the_budget_boundary_is_inclusive() -> None:
     need = Need(10**9, "histories", "solver.steps", 10**6, "lower solver.steps")
     assert check([need, need], Budget(2 * 10**9, "test")) == 2 * 10**9

@@ -438,11 +438,16 @@ def _driven(n: Need) -> str:
     return f"{n.field} = {_shown(n.value)}"
 
 
+def _why(n: Need) -> str:
+    # a fixed part (the program itself) has no field value that drives it
+    return "" if n.value == "" else f" ({_driven(n)})"
+
+
 def _memory_phrase(total: float, ranked: Sequence[Need]) -> str:
     head = f"this run would store {format_bytes(total)}"
     if len(ranked) == 1:
-        return f"{head} of {ranked[0].what} ({_driven(ranked[0])})"
-    parts = [f"{format_bytes(n.bytes)} of {n.what} ({_driven(n)})" for n in ranked[:3]]
+        return f"{head} of {ranked[0].what}{_why(ranked[0])}"
+    parts = [f"{format_bytes(n.bytes)} of {n.what}{_why(n)}" for n in ranked[:3]]
     if len(ranked) > 3:
         parts.append(f"{len(ranked) - 3} smaller parts")
     return f"{head}: " + ", ".join(parts[:-1]) + " and " + parts[-1]
