@@ -86,13 +86,16 @@ __all__ = [
 ]
 
 LANE_GROUP = 64
-"""Runs the compiled batch kernel integrates side by side (one lane group) [runs]."""
+"""Runs the compiled batch kernel integrates side by side in its largest lane group [runs]
+(a large vehicle's kernel takes 32 or 16: ``ridetherm.solve.codegen.lanes``); chunks of a
+multiple of it keep every run at the same place in its group whatever the chunk."""
 
 CHUNK_RUNS_DEFAULT = 4096
-"""Runs per chunk by default [runs]: 64 lane groups; an estimate. At the batch engine's 2 530
-Monte Carlo runs/s and 15 650 sweep runs/s on two cores (bench/README.md) a chunk takes 1.6 s
-and 0.26 s, against the executor's own ≈12 ms a chunk (submit, transfer, write;
-bench/bench_executor.py): 0.7 % and 5 %. A lost worker costs one such chunk."""
+"""Runs per chunk by default [runs]: 64 lane groups of 64; an estimate. At the batch engine's
+≈1 800 Monte Carlo runs/s and ≈6 900 sweep runs/s on two cores, as a study runs them
+(bench/README.md), a chunk takes 2.3 s and 0.6 s, against the executor's own ≈11 ms a chunk
+(submit, transfer, write; bench/bench_executor.py): 0.5 % and 2 %. A lost worker costs one
+such chunk."""
 
 _STORE_FORMAT = "ridetherm-study-1"
 _PLAN_FILE = "plan.json"
