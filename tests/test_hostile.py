@@ -328,6 +328,26 @@ def test_file_system_failures_name_the_path_and_the_cause(tmp_path, monkeypatch,
         assert needle in err, (needle, err)
 
 
+@pytest.mark.parametrize("reader", ["head -3", "true"])
+def test_a_closed_standard_output_loses_no_file(tmp_path, reader):
+    # `ridetherm run … | head -3` once exited 1 and never wrote its figures: standard output
+    # closed early (after three lines, or before any) must not cost a file or the exit code
+    s = short_paper(tmp_path)
+    out = tmp_path / "R"
+    cmd = f"'{EXE}' run '{s}' --out '{out}' 2>'{tmp_path / 'err'}' | {reader}; "
+    cmd += "exit ${PIPESTATUS[0]}"
+    env = {**os.environ, "RIDETHERM_THREADS": "1"}
+    p = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, env=env, timeout=120)
+    err = (tmp_path / "err").read_text()
+    assert p.returncode == 0, err
+    assert "Traceback" not in err
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["complete"] is True
+    names = {f["name"] for f in manifest["files"]}
+    assert {"summary.csv", "results.nc", "power_paper-ice.png"} <= names, names
+    assert all((out / n).stat().st_size > 0 for n in names)
+
+
 # --- 6. names that become CSV headers or file names, and booleans --------------------------------
 
 
