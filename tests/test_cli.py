@@ -355,6 +355,32 @@ def test_divergence_exit_1_names_time_and_element(tmp_path, monkeypatch, capsys)
     assert not (out / "summary.csv").exists()
 
 
+_WIDE_TABLE = """
+from ridetherm.cli.common import out, table
+cols = ["element", "start", "peak", "final", "limit", "above", "vib.", "roll.", "c/c0"]
+rows = [["suspension_rl", "20.0", "48.5", "48.2", "120", "0", "0.6949", "1391", "0.754"]]
+out.print(table("t", cols, rows, right=cols[1:]))
+"""
+
+
+@pytest.mark.parametrize(("columns", "whole"), [(None, True), ("60", False)])
+def test_a_piped_table_keeps_whole_names_unless_columns_says_otherwise(columns, whole):
+    # piped to a file or a log, rich would assume 80 columns and cut this wider table's
+    # names short ("suspension_…"); $COLUMNS still decides where it is set
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"}
+    if columns is not None:
+        env["COLUMNS"] = columns
+    p = subprocess.run(
+        [sys.executable, "-c", _WIDE_TABLE], capture_output=True, text=True, env=env, check=True
+    )
+    assert ("suspension_rl" in p.stdout) is whole, p.stdout
+    assert ("0.6949" in p.stdout) is whole, p.stdout
+
+
 def test_help_is_useful(monkeypatch, capsys):
     code, out, _ = run_cli(["--help"], monkeypatch, capsys)
     assert code == 0

@@ -9,6 +9,7 @@ Everything here imports only the standard library, typer and rich, so ``--help``
 from __future__ import annotations
 
 import math
+import os
 import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
@@ -73,8 +74,19 @@ class _Stdout:
             pass
 
 
+#: Width of standard output when it is not a terminal and ``$COLUMNS`` is not set [characters]:
+#: a log or a file is read in an editor, where the results tables should keep whole names
+#: (rich would assume 80 columns and cut them short).
+PIPE_WIDTH = 120
+
 #: Standard output and standard error; neither reads markup or emoji codes in any text.
-out = Console(file=_Stdout(), markup=False, emoji=False, highlight=False)  # type: ignore[arg-type]
+out = Console(
+    file=_Stdout(),  # type: ignore[arg-type]
+    markup=False,
+    emoji=False,
+    highlight=False,
+    width=None if sys.stdout.isatty() or "COLUMNS" in os.environ else PIPE_WIDTH,
+)
 err = Console(stderr=True, markup=False, emoji=False, highlight=False, soft_wrap=True)
 
 OutOpt = Annotated[
