@@ -365,8 +365,8 @@ out.print(table("t", cols, rows, right=cols[1:]))
 
 @pytest.mark.parametrize(("columns", "whole"), [(None, True), ("60", False)])
 def test_a_piped_table_keeps_whole_names_unless_columns_says_otherwise(columns, whole):
-    # piped to a file or a log, rich would assume 80 columns and cut this wider table's
-    # names short ("suspension_…"); $COLUMNS still decides where it is set
+    # with no terminal at all (a batch job's log), rich would take 80 columns and cut this
+    # wider table's names short ("suspension_…"); $COLUMNS still decides where it is set
     import os
     import subprocess
     import sys
@@ -375,7 +375,12 @@ def test_a_piped_table_keeps_whole_names_unless_columns_says_otherwise(columns, 
     if columns is not None:
         env["COLUMNS"] = columns
     p = subprocess.run(
-        [sys.executable, "-c", _WIDE_TABLE], capture_output=True, text=True, env=env, check=True
+        [sys.executable, "-c", _WIDE_TABLE],
+        stdin=subprocess.DEVNULL,  # no terminal on any standard stream
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
     )
     assert ("suspension_rl" in p.stdout) is whole, p.stdout
     assert ("0.6949" in p.stdout) is whole, p.stdout

@@ -289,7 +289,7 @@ def _assert_same_summaries(batch: BatchResult, singles: list[BatchResult], rtol:
 
 def test_batch_with_shared_excitation_equals_single_runs():
     # a sweep of the front dampers' linear coefficient, every run on the same road objects;
-    # 150 runs fill three lane groups (64 + 64 + 22)
+    # 150 runs fill ten lane groups (nine of 16, one of 6: a full car's kernel takes 16 a group)
     left, right = _tracks(seed=11)
     vehicles = [
         _full((Part.of("susp", (2.5e4, 0.0, 2.0e6), (c1, 8.0e2), "suspension"), SUSP_R))
@@ -330,7 +330,7 @@ def test_batch_with_own_excitation_equals_single_runs_and_the_oracle():
     singles = [simulate(c, Solver(dt=DT, steps=steps, substeps=2), store=False) for c in cases]
     _assert_same_summaries(synthesised, singles, 1e-12)
     _assert_same_summaries(sampled, singles, 1e-12)
-    lanes = [0, 63, 64, 127, 128, 149]  # first and last of each lane group
+    lanes = [0, 15, 16, 63, 64, 149]  # first and last runs of lane groups (16 runs each here)
     ref = integrate_cases([cases[b] for b in lanes], DT, steps, 2)
     for name in SUMMARIES:
         np.testing.assert_allclose(
@@ -627,6 +627,41 @@ def test_paper_chain_reproduces_table_3():
     ice, em = res.rms
     assert ice[0] > ice[1] > ice[2] and em[0] > em[1] > em[2]
     assert em[0] > ice[0] and em[1] < ice[1] and em[2] < ice[2]
+
+
+def test_results_do_not_depend_on_the_lane_count(monkeypatch):
+    # the paper chain's kernel integrates 64 runs a group; forced to 16 (a smaller L1 budget,
+    # its own compiled kernel) every run gives the same bits, on a shared road and on roads
+    # the kernel synthesises for each run
+    from ridetherm.solve import codegen
+    from ridetherm.solve.topology import topology_of
+
+    force = (ice_force(rpm=1500),)
+    road = paper_road(speed=20.0, A0=2e-2, B0=4e-5, seed=1)
+    shared = [
+        Case(chain((80.0, 1500.0 + 10.0 * b, 375.0), PAPER_PARTS, PAPER_NAMES), (road,), force)
+        for b in range(20)
+    ]
+    v = shared[0].vehicle
+    own = [Case(v, (paper_road(speed=20.0, A0=2e-2, B0=4e-5, seed=b),), force) for b in range(20)]
+    solver = Solver(steps=400)
+    topo = topology_of([v])
+
+    def both():
+        return (
+            simulate(shared, solver, store=False, synthesise=False),
+            simulate(own, solver, store=False, synthesise=True),
+        )
+
+    assert codegen.lanes(topo) == 64
+    wide = both()
+    monkeypatch.setattr(codegen, "L1_BUDGET", 16 * 8 * codegen._Layout(topo).nv)
+    assert codegen.lanes(topo) == 16
+    narrow = both()
+    for a, b in zip(wide, narrow, strict=True):
+        for name in ("rms", "mean", "energy"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert np.ptp(wide[1].rms[:, 0]) > 0  # the roads differ: not one run twenty times
 
 
 # --- 8. refusals ----------------------------------------------------------------------------

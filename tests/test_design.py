@@ -203,6 +203,54 @@ def test_constraint_and_objective_refusals_name_the_metric():
         parse_factor(s, f"{C}=-5:600:3")  # the schema refuses a negative damper
 
 
+def test_the_front_table_shows_a_chosen_front_design_and_no_dominated_one(capsys):
+    # 30 designs on a front and one dominated: the table shows 12 of the front, plus the
+    # chosen design where the 12 miss it; a chosen design off the front (a "min:" rule) is
+    # named below the table, never listed among the non-dominated designs
+    from types import SimpleNamespace
+
+    from ridetherm.cli.ride import _print_design
+
+    n = 30
+    x = np.linspace(0.0, 1.0, n)
+    Y = np.vstack([np.column_stack([x, 1.0 - x]), [[2.0, 2.0]]])
+
+    def result(chosen: int, choose: tuple[str, ...]) -> SimpleNamespace:
+        return SimpleNamespace(
+            objectives=("a", "b"),
+            objective_matrix=Y,
+            front=np.arange(n),
+            designs={"vehicle.x9": np.arange(n + 1.0)},
+            metrics={"a": Y[:, 0], "b": Y[:, 1]},
+            chosen=chosen,
+            choose=choose,
+            paper=False,
+            factors=(SimpleNamespace(base=0.5),),
+            baseline={"a": 0.5, "b": 0.5},
+            scenario=SimpleNamespace(name="t"),
+            feasible=np.ones(n + 1, bool),
+            n=n + 1,
+            doe="grid",
+            constraints=(),
+            baseline_dominated_by=0,
+            baseline_best=-1,
+            improvement=lambda i: {"a": 0.0, "b": 0.0},
+        )
+
+    def table_rows(text: str) -> list[str]:
+        return [ln.split("│")[1].strip() for ln in text.splitlines() if ln.startswith("│")]
+
+    _print_design(result(7, ("knee",)), ["vehicle.x9"])  # 7 is not among the 12 evenly spaced
+    text = capsys.readouterr().out
+    rows = table_rows(text)
+    assert "7" in rows and "13 shown" in text
+    assert "chosen" in next(ln for ln in text.splitlines() if ln.startswith("│ 7 "))
+    _print_design(result(n, ("min", "a")), ["vehicle.x9"])  # the dominated design, chosen
+    text = capsys.readouterr().out
+    assert str(n) not in table_rows(text) and "12 shown" in text
+    assert f"design {n}," in " ".join(text.split())
+
+
 def test_paper_design_front_with_the_paper_design_placed(tmp_path, monkeypatch, capsys):
     out = tmp_path / "design"
     code, text, err = run_cli(

@@ -74,10 +74,24 @@ class _Stdout:
             pass
 
 
-#: Width of standard output when it is not a terminal and ``$COLUMNS`` is not set [characters]:
-#: a log or a file is read in an editor, where the results tables should keep whole names
-#: (rich would assume 80 columns and cut them short).
+#: Width of standard output with no terminal at all and no ``$COLUMNS`` [characters]: a batch
+#: job's log or a file is read in an editor, where a results table should keep whole names
+#: (rich takes the size of a terminal on standard input, output or error, else 80 columns,
+#: which cut a full car's element names short).
 PIPE_WIDTH = 120
+
+
+def _width() -> int | None:
+    if "COLUMNS" in os.environ:
+        return None  # rich reads it
+    for stream in (sys.stdin, sys.stdout, sys.stderr):
+        try:
+            if stream is not None and stream.isatty():
+                return None  # rich takes that terminal's size
+        except (OSError, ValueError):  # a closed stream
+            continue
+    return PIPE_WIDTH
+
 
 #: Standard output and standard error; neither reads markup or emoji codes in any text.
 out = Console(
@@ -85,7 +99,7 @@ out = Console(
     markup=False,
     emoji=False,
     highlight=False,
-    width=None if sys.stdout.isatty() or "COLUMNS" in os.environ else PIPE_WIDTH,
+    width=_width(),
 )
 err = Console(stderr=True, markup=False, emoji=False, highlight=False, soft_wrap=True)
 

@@ -498,7 +498,7 @@ def _print_design(r: Any, names: list[str]) -> None:
         if front.size <= 12
         else front[np.unique(np.linspace(0, front.size - 1, 12).round().astype(int))]
     )
-    if r.chosen >= 0 and r.chosen not in shown:  # the chosen design always among them
+    if r.chosen in r.front and r.chosen not in shown:  # a chosen front design is shown
         shown = np.append(shown, r.chosen)
         shown = shown[np.argsort(Y[shown, 0], kind="stable")]
 

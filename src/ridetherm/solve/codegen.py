@@ -54,9 +54,9 @@ __all__ = [
 #: runs per batch are a multiple of it.
 LANES = 64
 #: Bytes a lane group's buffer may take: the buffer is read and written at every stage, and
-#: once it outgrows the core's L1 data cache (48 KiB on the machines of bench/README.md) every
-#: stage waits on L2. A vehicle whose rows do not fit 64 lanes in it gets 32 or 16 lanes: the
-#: paper's chain with the ride observer and the full car ran 1.7–2 times faster so.
+#: well beyond the core's L1 data cache (48 KiB on the machine of bench/README.md: buffers of
+#: 66–100 KB ran 1.7–2 times slower than of 25–50 KB) every stage waits on L2. A vehicle whose
+#: rows do not fit 64 lanes in it gets 32 or 16 lanes; 40 KiB was never slower there.
 L1_BUDGET = 40 * 1024
 #: Steps per block of excitation samples: a block (2 · 128 + 1 samples of every column and
 #: lane) and the synthesis basis rows stay in the core's L2 cache (bench/README.md).

@@ -3,8 +3,8 @@
 One path for every run: a single run is a batch of one, a sweep or a Monte Carlo a batch of
 thousands. The runs of a batch share one time grid and one topology (:mod:`.topology`); the
 kernel generated for that topology (:mod:`.codegen`) advances lane groups of 64 runs (32 or 16
-for a large vehicle, so that a group's buffer stays in the L1 cache), groups spread over the
-cores by threads. Time is cut into chunks: per chunk each excitation column is
+where a group's buffer would outgrow the L1 cache: the full car, the ride observer), groups
+spread over the cores by threads. Time is cut into chunks: per chunk each excitation column is
 either sampled once for all runs (shared), sampled per run, or synthesised per run by the
 kernel itself from a shared basis, so memory is bounded by what is stored plus one chunk,
 whatever the length of the record or the number of runs.

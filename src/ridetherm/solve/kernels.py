@@ -17,7 +17,7 @@ from pathlib import Path
 from types import ModuleType
 
 from . import _vector  # noqa: F401  (the vector width, decided before numba is imported)
-from .codegen import Filter, kernel_source, source_version
+from .codegen import Filter, kernel_source, lanes, source_version
 from .topology import Topology
 
 __all__ = ["cache_dir", "kernel_module"]
@@ -39,7 +39,7 @@ def kernel_module(topo: Topology, f: Filter | None = None) -> ModuleType:
     """The compiled kernel module of a topology (generated and imported on first use), with
     the ride observer's filter ``f`` if given."""
     variant = "" if f is None else f"_ride{f.key}"
-    name = f"rt_kernel_{topo.key}{variant}_{source_version()}"
+    name = f"rt_kernel_{topo.key}{variant}_L{lanes(topo, f)}_{source_version()}"
     with _LOCK:
         mod = _LOADED.get(name)
         if mod is not None:

@@ -87,11 +87,13 @@ __all__ = [
 
 LANE_GROUP = 64
 """Runs the compiled batch kernel integrates side by side in its largest lane group [runs]
-(a large vehicle's kernel takes 32 or 16: ``ridetherm.solve.codegen.lanes``); chunks of a
-multiple of it keep every run at the same place in its group whatever the chunk."""
+(kernels whose buffer would outgrow the L1 cache take 32 or 16:
+``ridetherm.solve.codegen.lanes``); chunks of a multiple of it keep every run at the same
+place in its group whatever the chunk."""
 
 CHUNK_RUNS_DEFAULT = 4096
-"""Runs per chunk by default [runs]: 64 lane groups of 64; an estimate. At the batch engine's
+"""Runs per chunk by default [runs]: 64 lane groups of 64 runs (256 of 16 for a full car); an
+estimate. At the batch engine's
 ≈1 800 Monte Carlo runs/s and ≈6 900 sweep runs/s on two cores, as a study runs them
 (bench/README.md), a chunk takes 2.3 s and 0.6 s, against the executor's own ≈11 ms a chunk
 (submit, transfer, write; bench/bench_executor.py): 0.5 % and 2 %. A lost worker costs one
