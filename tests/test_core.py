@@ -664,6 +664,26 @@ def test_results_do_not_depend_on_the_lane_count(monkeypatch):
     assert np.ptp(wide[1].rms[:, 0]) > 0  # the roads differ: not one run twenty times
 
 
+def test_a_single_run_sampled_ahead_is_the_run_sampled_in_one_piece(monkeypatch):
+    # a batch of one lane group samples the next time chunk's excitation while the kernel
+    # integrates this one; the same run in one time chunk gives the same bits
+    from ridetherm.solve import engine
+
+    road = paper_road(speed=20.0, A0=2e-2, B0=4e-5, seed=1)
+    case = Case(chain((80, 1600, 375), PAPER_PARTS, PAPER_NAMES), (road,), (ice_force(rpm=1500),))
+    solver = Solver(steps=4 * 1024)
+    monkeypatch.setenv("RIDETHERM_THREADS", "2")
+    ahead = [simulate(case, solver, store=s) for s in (False, True)]
+    monkeypatch.setattr(engine, "OVERLAP_CHUNKS", 10**9)  # never: one chunk, sampled at once
+    whole = [simulate(case, solver, store=s) for s in (False, True)]
+    for a, b in zip(ahead, whole, strict=True):
+        for name in ("rms", "mean", "energy"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    np.testing.assert_array_equal(ahead[1].q, whole[1].q)
+    for name in ("v", "power", "road", "road_rate", "force"):
+        np.testing.assert_array_equal(getattr(ahead[1], name), getattr(whole[1], name), name)
+
+
 # --- 8. refusals ----------------------------------------------------------------------------
 
 

@@ -113,7 +113,9 @@ class Solver:
 
     def time(self) -> np.ndarray:
         """Output times ``t_k = k·dt``, ``k = 0 … steps`` [s] (no accumulated drift)."""
-        return np.arange(self.steps + 1) * self.dt
+        t = np.arange(self.steps + 1, dtype=float)  # whole numbers, exact: one array, not two
+        t *= self.dt
+        return t
 
 
 @dataclass(frozen=True)
@@ -365,6 +367,19 @@ def threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+#: Time chunks a batch of one lane group is cut into, so that sampling the excitation of one
+#: overlaps the kernel's integration of the one before (measured: bench/README.md).
+OVERLAP_CHUNKS = 4
+_SAMPLER: list[ThreadPoolExecutor] = []
+
+
+def _sampler() -> ThreadPoolExecutor:
+    """The one thread that samples the next time chunk's excitation."""
+    if not _SAMPLER:
+        _SAMPLER.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="ridetherm-sample"))
+    return _SAMPLER[0]
+
+
 def _pool(n: int) -> ThreadPoolExecutor:
     if not _POOL or _POOL[0]._max_workers != n:
         if _POOL:
@@ -605,6 +620,13 @@ def _batch(
     )  # synthesis basis
     per_step = 2 * k * per_sample + (8 * 2 * B * (ny + ne) if store else 0)
     chunk = max(1, min(solver.chunk, N, int(CHUNK_BYTES // max(per_step, 1.0))))
+    # one lane group takes one core: with another core free, the record is cut into a few
+    # chunks and the next chunk's excitation is sampled on it while the kernel runs (sampling
+    # is about half of a single run's time); two chunks are then held at once, each of half
+    # the length, so the memory stays that of one
+    overlap = G == 1 and threads() > 1 and N >= OVERLAP_CHUNKS * BLOCK
+    if overlap:
+        chunk = max(1, min(chunk // 2, -(-N // OVERLAP_CHUNKS)))
     if chunk < N:  # a whole number of sampling blocks: a window's samples are the record's
         chunk = max(BLOCK // 2, chunk // (BLOCK // 2) * (BLOCK // 2))
 
@@ -631,7 +653,10 @@ def _batch(
     if store:
         hist = np.zeros((B, N + 1, ny + ne))
         exc_hist = np.zeros((B, N + 1, nq))
-    for s0 in range(0, N, chunk):
+
+    def excitation(s0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The excitation of the time chunk from output step s0: shared samples, samples per
+        run (lane layout), the synthesis basis."""
         nc = min(chunk, N - s0)
         m = 2 * nc * k + 1
         t0, hh = s0 * dt, 0.5 * h
@@ -655,6 +680,14 @@ def _batch(
             if synth_f is not None
             else np.zeros((1, 1))
         )
+        return xsh, xpr, basis
+
+    ahead = None  # the next chunk's excitation, sampled while the kernel runs this one
+    for s0 in range(0, N, chunk):
+        nc = min(chunk, N - s0)
+        xsh, xpr, basis = excitation(s0) if ahead is None else ahead.result()
+        args = None  # the chunk before goes before the next one is made: two chunks at most
+        ahead = _sampler().submit(excitation, s0 + chunk) if overlap and s0 + chunk < N else None
         out = np.zeros((B, nc + 1, ny + ne)) if store else np.zeros((0, 1, 1))
 
         args = (
