@@ -625,8 +625,9 @@ def _batch(
     # is about half of a single run's time); two chunks are then held at once, each of half
     # the length, so the memory stays that of one
     overlap = G == 1 and threads() > 1 and N >= OVERLAP_CHUNKS * BLOCK
-    if overlap:
-        chunk = max(1, min(chunk // 2, -(-N // OVERLAP_CHUNKS)))
+    if overlap:  # (rounded up to whole sampling blocks, so that there are no more chunks)
+        quarter = -(-N // OVERLAP_CHUNKS)
+        chunk = max(1, min(chunk // 2, -(-quarter // (BLOCK // 2)) * (BLOCK // 2)))
     if chunk < N:  # a whole number of sampling blocks: a window's samples are the record's
         chunk = max(BLOCK // 2, chunk // (BLOCK // 2) * (BLOCK // 2))
 
