@@ -13,9 +13,7 @@ this process (default), on a local Dask cluster (``--workers N``) or on an exist
 
 from __future__ import annotations
 
-import contextlib
 import sys
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Annotated
 
@@ -32,12 +30,11 @@ from .common import (
     UnsafeOpt,
     WorkersOpt,
     batch_folder,
-    execution,
+    check_batch_memory,
     fmt,
     out,
     png,
-    progress_bar,
-    sizes,
+    run_chunked,
     styled,
     table,
     warn,
@@ -60,24 +57,6 @@ def _failed_exit(failed: int, total: int) -> None:
             "of the statistics, which are therefore biased (see each run's status)"
         )
         sys.exit(EXIT_SOME_FAILED)
-
-
-@contextlib.contextmanager
-def _keep_chunks(dest) -> Iterator[None]:
-    """An error before any chunk was stored leaves no study behind (nothing to resume)."""
-    try:
-        yield
-    except BaseException as e:
-        stored = len(list((dest.path / "study" / "chunks").glob("chunk-*.nc")))
-        if not stored:
-            dest.drop_subfolder("study")
-        elif not any("--resume" in str(n) for n in getattr(e, "__notes__", ())):
-            # raised after the runs (e.g. constraints no design meets): they are kept
-            e.add_note(
-                f"{stored} chunks of runs are stored in {dest.path / 'study'}; continue "
-                f"with --resume {dest.path}"
-            )
-        raise
 
 
 def montecarlo(
@@ -112,7 +91,6 @@ def montecarlo(
 
     from ..errors import InputError, SimulationError
     from ..io.scenario import dump_scenario, load_scenario
-    from ..solve.resources import batch_needs, check_needs
     from ..studies.montecarlo import MAX_RUNS, MONTECARLO_COLUMNS, monte_carlo
 
     s = load_scenario(scenario)
@@ -128,32 +106,21 @@ def montecarlo(
         )
     if not 2 <= runs <= MAX_RUNS:
         raise InputError("--runs", runs, f"a whole number from 2 to {MAX_RUNS:,}")
-    check_needs(
-        batch_needs(
-            runs,
-            s.solver.steps,
-            s.solver.substeps,
-            sizes(s)[1],
-            field="--runs",
-            fix="fewer --runs",
-            files=2,
-        ),
-        memory_budget,
-    )
+    check_batch_memory(s, runs, field="--runs", fix="fewer --runs", files=2, budget=memory_budget)
     with batch_folder(folder, resume, "montecarlo", overwrite=overwrite) as dest:
-        run = execution(
+        mc = run_chunked(
             dest,
+            lambda run, cb: monte_carlo(
+                s, runs, seed=seed, progress=cb, unsafe=unsafe, execution=run
+            ),
+            total=runs,
+            label="realisations",
+            threshold=200,
             resume=resume is not None,
             workers=workers,
             scheduler=scheduler,
             chunk_runs=chunk_runs,
         )
-        cb, stop = progress_bar(runs, "realisations", threshold=200)
-        try:
-            with _keep_chunks(dest):
-                mc = monte_carlo(s, runs, seed=seed, progress=cb, unsafe=unsafe, execution=run)
-        finally:
-            stop()
         for w in mc.warnings:
             warn(w)
         n_ok = int(mc.success.sum())
@@ -274,38 +241,31 @@ def sweep(
     s = load_scenario(scenario)
     if not 1 <= len(vary) <= 2:
         raise InputError("--vary", len(vary), "given once or twice")
-    from ..solve.resources import batch_needs, check_needs
 
     varies = [parse_vary(v) for v in vary]
     total = 1
     for v in varies:
         total *= v.count or len(v.items)
-    check_needs(
-        batch_needs(
-            total,
-            s.solver.steps,
-            s.solver.substeps,
-            sizes(s)[1],
-            field="--vary",
-            fix="a coarser grid (smaller COUNT)",
-            files=3,
-        ),
-        memory_budget,
+    check_batch_memory(
+        s,
+        total,
+        field="--vary",
+        fix="a coarser grid (smaller COUNT)",
+        files=3,
+        budget=memory_budget,
     )
     with batch_folder(folder, resume, "sweep", overwrite=overwrite) as dest:
-        run = execution(
+        r = run_chunked(
             dest,
+            lambda run, cb: run_sweep(s, varies, progress=cb, unsafe=unsafe, execution=run),
+            total=total,
+            label="runs",
+            threshold=100,
             resume=resume is not None,
             workers=workers,
             scheduler=scheduler,
             chunk_runs=chunk_runs,
         )
-        cb, stop = progress_bar(total, "runs", threshold=100)
-        try:
-            with _keep_chunks(dest):
-                r = run_sweep(s, varies, progress=cb, unsafe=unsafe, execution=run)
-        finally:
-            stop()
         for w in r.warnings:
             warn(w)
         if not r.success.any():

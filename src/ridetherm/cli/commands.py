@@ -24,6 +24,7 @@ from .common import (
     fmt,
     out,
     pct,
+    progress_bar,
     sizes,
     styled,
     table,
@@ -34,7 +35,6 @@ from .compare import (
     coherence_outputs,
     print_assumptions,
     print_checks,
-    progress,
     write_inputs,
 )
 
@@ -244,7 +244,9 @@ def run(
             "cross-check a part of the record",
         )
     with claim_out(folder, "run", overwrite=overwrite) as dest:
-        cb, stop = progress("integrating", s.solver.steps * s.solver.substeps, threshold=2_000_000)
+        cb, stop = progress_bar(
+            s.solver.steps * s.solver.substeps, "integrating", threshold=2_000_000
+        )
         try:
             study = run_scenarios([s], progress=cb, unsafe=unsafe)
         finally:
@@ -400,7 +402,9 @@ def report_cmd(
     """
     from ..present.report import command_line, report_folder
 
-    cb, stop = progress("convergence checks", 1) if checks else (None, lambda: None)
+    cb, stop = (
+        progress_bar(1, "convergence checks", threshold=0) if checks else (None, lambda: None)
+    )
     try:
         path = report_folder(
             folder,

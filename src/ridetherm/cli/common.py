@@ -8,10 +8,11 @@ Everything here imports only the standard library, typer and rich, so ``--help``
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -285,6 +286,63 @@ def table(
     for r in rows:
         t.add_row(*[c if isinstance(c, Text) else Text(str(c)) for c in r])
     return t
+
+
+@contextlib.contextmanager
+def keep_chunks(dest: Any) -> Iterator[None]:
+    """An error before any chunk was stored leaves no study behind (nothing to resume)."""
+    try:
+        yield
+    except BaseException as e:
+        stored = len(list((dest.path / "study" / "chunks").glob("chunk-*.nc")))
+        if not stored:
+            dest.drop_subfolder("study")
+        elif not any("--resume" in str(n) for n in getattr(e, "__notes__", ())):
+            # raised after the runs (e.g. constraints no design meets): they are kept
+            e.add_note(
+                f"{stored} chunks of runs are stored in {dest.path / 'study'}; continue "
+                f"with --resume {dest.path}"
+            )
+        raise
+
+
+def check_batch_memory(
+    s: Any, runs: int, *, field: str, fix: str, files: int, budget: str | None
+) -> None:
+    """Refuse a batch study of ``runs`` runs of scenario ``s`` whose summaries and files would
+    not fit the memory budget, before anything is claimed or run."""
+    from ..solve.resources import batch_needs, check_needs
+
+    needs = batch_needs(
+        runs, s.solver.steps, s.solver.substeps, sizes(s)[1], field=field, fix=fix, files=files
+    )
+    check_needs(needs, budget)
+
+
+def run_chunked(
+    dest: Any,
+    compute: Callable[[Any, Any], Any],
+    *,
+    total: int,
+    label: str,
+    threshold: int,
+    resume: bool,
+    workers: int | None,
+    scheduler: str | None,
+    chunk_runs: int,
+) -> Any:
+    """``compute(execution, progress)`` of a batch study in its claimed folder: its chunks
+    stored there (:func:`execution`), a progress bar over ``total`` ``label``, and no study
+    left behind by an error before the first chunk (:func:`keep_chunks`)."""
+    run = execution(
+        dest, resume=resume, workers=workers, scheduler=scheduler, chunk_runs=chunk_runs
+    )
+    cb, stop = progress_bar(total, label, threshold=threshold)
+    try:
+        with keep_chunks(dest):
+            return compute(run, cb)
+    finally:
+        stop()
 
 
 def progress_bar(total: int, label: str, *, threshold: int):

@@ -21,6 +21,7 @@ from .common import (
     fmt,
     out,
     pct,
+    progress_bar,
     sci,
     sizes,
     styled,
@@ -28,40 +29,7 @@ from .common import (
     warn,
 )
 
-__all__ = ["ChecksOpt", "compare", "progress", "register", "write_study"]
-
-
-def progress(label: str, total: int, *, threshold: int = 0):
-    """A progress bar on standard error for long work, none without a terminal or below
-    ``threshold``: returns ``(callback(done, total), stop)``. (Rich takes its columns as
-    ``TextColumn``; a plain ``Text`` cannot stand in a progress bar.)"""
-    from .common import err
-
-    if total < threshold or not err.is_terminal:
-        return None, lambda: None
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
-
-    bar = Progress(
-        TextColumn(label, markup=False),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-        console=err,
-        transient=True,
-    )
-    task = bar.add_task(label, total=total)
-    bar.start()
-
-    def cb(done: int, total_: int) -> None:
-        bar.update(task, completed=done, total=total_)
-
-    return cb, bar.stop
+__all__ = ["ChecksOpt", "compare", "register", "write_study"]
 
 
 ChecksOpt = Annotated[
@@ -401,7 +369,7 @@ def write_study(
         cv = None
         if checks:
             total = len(study.cases) * study.solver.steps * study.solver.substeps * 11
-            cb, stop = progress("convergence checks", total)
+            cb, stop = progress_bar(total, "convergence checks", threshold=0)
             try:
                 cv = convergence(data.study, progress=cb)
             finally:
@@ -471,7 +439,7 @@ def compare(
     )
     with claim_out(folder, "compare", overwrite=overwrite) as dest:
         total = len(loaded) * s0.solver.steps
-        cb, stop = progress("integrating", total * s0.solver.substeps, threshold=2_000_000)
+        cb, stop = progress_bar(total * s0.solver.substeps, "integrating", threshold=2_000_000)
         try:
             study = own_names(run_scenarios(loaded, progress=cb, unsafe=unsafe))
         finally:

@@ -24,12 +24,12 @@ from .common import (
     UnsafeOpt,
     WorkersOpt,
     batch_folder,
+    check_batch_memory,
     claim_out,
-    execution,
     fmt,
     out,
     png,
-    progress_bar,
+    run_chunked,
     sizes,
     styled,
     table,
@@ -370,7 +370,6 @@ def design_cmd(
     """
 
     from ..io.scenario import dump_scenario, load_scenario
-    from ..solve.resources import batch_needs, check_needs
     from ..studies.design import (
         chosen_scenario,
         design,
@@ -378,7 +377,7 @@ def design_cmd(
         parse_factor,
     )
     from ..studies.ride_metrics import metric_meaning, metric_unit
-    from .batch import _failed_exit, _keep_chunks
+    from .batch import _failed_exit
 
     s = load_scenario(scenario)
     factors = [parse_factor(s, v) for v in vary]
@@ -387,44 +386,38 @@ def design_cmd(
         if doe == "grid" and all(f.levels for f in factors)
         else (points or 1)
     )
-    check_needs(
-        batch_needs(
-            total,
-            s.solver.steps,
-            s.solver.substeps,
-            sizes(s)[1],
-            field="--points" if doe != "grid" else "--vary",
-            fix="fewer designs",
-            files=2,
-        ),
-        memory_budget,
+    check_batch_memory(
+        s,
+        total,
+        field="--points" if doe != "grid" else "--vary",
+        fix="fewer designs",
+        files=2,
+        budget=memory_budget,
     )
     with batch_folder(folder, resume, "design", overwrite=overwrite) as dest:
-        run = execution(
+        r = run_chunked(
             dest,
+            lambda run, cb: design(
+                s,
+                factors,
+                doe=doe,
+                points=points,
+                seed=seed,
+                objectives=tuple(objective) if objective else None,
+                constraints=tuple(constraint or ()),
+                choose=choose,
+                unsafe=unsafe,
+                progress=cb,
+                execution=run,
+            ),
+            total=total,
+            label="designs",
+            threshold=200,
             resume=resume is not None,
             workers=workers,
             scheduler=scheduler,
             chunk_runs=chunk_runs,
         )
-        cb, stop = progress_bar(total, "designs", threshold=200)
-        try:
-            with _keep_chunks(dest):
-                r = design(
-                    s,
-                    factors,
-                    doe=doe,
-                    points=points,
-                    seed=seed,
-                    objectives=tuple(objective) if objective else None,
-                    constraints=tuple(constraint or ()),
-                    choose=choose,
-                    unsafe=unsafe,
-                    progress=cb,
-                    execution=run,
-                )
-        finally:
-            stop()
         chosen = chosen_scenario(r)
         ds = design_dataset(r)
         figs = []
