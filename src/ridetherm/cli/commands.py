@@ -19,6 +19,8 @@ from .common import (
     MemoryOpt,
     OutOpt,
     OverwriteOpt,
+    PlotsOpt,
+    ReportOpt,
     UnsafeOpt,
     claim_out,
     fmt,
@@ -152,10 +154,8 @@ def _write_results(dest, study, *, coherence=None, check=None) -> bytes:
 def paper(
     folder: OutOpt = None,
     overwrite: OverwriteOpt = False,
-    plots: Annotated[bool, typer.Option(help="Write the PNG figures.")] = True,
-    report: Annotated[
-        bool, typer.Option(help="Write report.html (self-contained, with all figures).")
-    ] = True,
+    plots: PlotsOpt = True,
+    report: ReportOpt = True,
     checks: ChecksOpt = True,
     unsafe: UnsafeOpt = False,
     memory_budget: MemoryOpt = None,

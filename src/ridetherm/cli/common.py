@@ -24,6 +24,8 @@ __all__ = [
     "MemoryOpt",
     "OutOpt",
     "OverwriteOpt",
+    "PlotsOpt",
+    "ReportOpt",
     "UnsafeOpt",
     "claim_out",
     "err",
@@ -121,6 +123,12 @@ OverwriteOpt = Annotated[
         help="Replace the earlier result in --out (its files, as its "
         "manifest lists them; nothing else).",
     ),
+]
+#: ``--plots/--no-plots`` of the commands that write the study's figures.
+PlotsOpt = Annotated[bool, typer.Option(help="Write the PNG figures.")]
+#: ``--report/--no-report``.
+ReportOpt = Annotated[
+    bool, typer.Option(help="Write report.html (self-contained, with all figures).")
 ]
 UnsafeOpt = Annotated[
     bool,

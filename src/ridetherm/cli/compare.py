@@ -16,6 +16,8 @@ from .common import (
     MemoryOpt,
     OutOpt,
     OverwriteOpt,
+    PlotsOpt,
+    ReportOpt,
     UnsafeOpt,
     claim_out,
     fmt,
@@ -396,10 +398,8 @@ def compare(
     ],
     folder: OutOpt = None,
     overwrite: OverwriteOpt = False,
-    plots: Annotated[bool, typer.Option(help="Write the PNG figures.")] = True,
-    report: Annotated[
-        bool, typer.Option(help="Write report.html (self-contained, with all figures).")
-    ] = True,
+    plots: PlotsOpt = True,
+    report: ReportOpt = True,
     checks: ChecksOpt = True,
     unsafe: UnsafeOpt = False,
     memory_budget: MemoryOpt = None,

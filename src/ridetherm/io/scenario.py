@@ -470,6 +470,18 @@ class _Body(_Model):
     )
     seat: SeatSpec | None = Field(None, description="a seat on the body (none by default)")
 
+    def _axles(self) -> tuple[tuple[float, float], tuple[Part, Part], tuple[Part, Part]]:
+        """Front and rear: unsprung masses, tyres, suspensions (as the builders take them)."""
+        f, r = self.front, self.rear
+        return (
+            (f.unsprung, r.unsprung),
+            (f.tyre.part("tyre", "tyre"), r.tyre.part("tyre", "tyre")),
+            (
+                f.suspension.part("suspension", "suspension"),
+                r.suspension.part("suspension", "suspension"),
+            ),
+        )
+
     def _mounts(self) -> tuple[float, list[Mount]] | None:
         if self.powertrain is None:
             return None
@@ -511,18 +523,12 @@ class HalfVehicle(_Body):
         seat = None
         if self.seat is not None:
             seat = (self.seat.mass, self.seat.x, self.seat.part("seat", "seat"))
-        f, r = self.front, self.rear
         return builders.half_car(
             self.body_mass,
             self.pitch_inertia,
             self.a,
             self.b,
-            (f.unsprung, r.unsprung),
-            (f.tyre.part("tyre", "tyre"), r.tyre.part("tyre", "tyre")),
-            (
-                f.suspension.part("suspension", "suspension"),
-                r.suspension.part("suspension", "suspension"),
-            ),
+            *self._axles(),
             powertrain=self._mounts(),
             seat=seat,
         )
@@ -545,20 +551,14 @@ class FullVehicle(_Body):
         seat = None
         if self.seat is not None:
             seat = (self.seat.mass, self.seat.x, self.seat.y, self.seat.part("seat", "seat"))
-        f, r = self.front, self.rear
         return builders.full_car(
             self.body_mass,
             self.pitch_inertia,
             self.roll_inertia,
             self.a,
             self.b,
-            (f.track, r.track),
-            (f.unsprung, r.unsprung),
-            (f.tyre.part("tyre", "tyre"), r.tyre.part("tyre", "tyre")),
-            (
-                f.suspension.part("suspension", "suspension"),
-                r.suspension.part("suspension", "suspension"),
-            ),
+            (self.front.track, self.rear.track),
+            *self._axles(),
             powertrain=self._mounts(),
             seat=seat,
         )
