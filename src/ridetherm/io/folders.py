@@ -249,6 +249,43 @@ def _umask() -> int:
     return mask
 
 
+def _replace_atomically(p: Path, fill: Callable[[int, str], Any], mode: Callable[[], int]) -> Any:
+    """Write ``p`` through a temporary file beside it: ``fill(fd, tmp)`` writes it, it takes
+    ``mode()`` (mkstemp makes 0600; results are meant to be shared) and replaces ``p``. A
+    failure leaves no temporary file and any earlier ``p`` intact; a file-system failure is an
+    InputError naming ``p``. Returns fill's value and the size written [B]."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    except OSError as e:
+        raise fs_error(p, e) from None
+    try:
+        value = fill(fd, tmp)
+        os.chmod(tmp, mode())
+        size = os.stat(tmp).st_size
+        os.replace(tmp, p)
+    except OSError as e:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise fs_error(p, e) from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return value, size
+
+
+def _bytes(raw: bytes) -> Callable[[int, str], None]:
+    """A ``fill`` of :func:`_replace_atomically` that writes ``raw`` and syncs it."""
+
+    def fill(fd: int, tmp: str) -> None:
+        with os.fdopen(fd, "wb") as f:
+            f.write(raw)
+            f.flush()
+            os.fsync(f.fileno())
+
+    return fill
+
+
 def _pid_alive(pid: int) -> bool:
     if pid <= 0:
         return False
@@ -556,23 +593,7 @@ class OutputFolder:
         """Write through a temporary file: ``fill(fd, tmp)`` writes and returns the SHA-256."""
         p = self._target(name)
         self._announce(name)
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=self._path)
-        except OSError as e:
-            raise fs_error(p, e) from None
-        try:
-            digest = fill(fd, tmp)
-            os.chmod(tmp, self._mode(p))  # mkstemp makes 0600; results are meant to be shared
-            size = os.stat(tmp).st_size
-            os.replace(tmp, p)
-        except OSError as e:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise fs_error(p, e) from None
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+        digest, size = _replace_atomically(p, fill, lambda: self._mode(p))
         record = FileRecord(name, size, digest)
         self._files[name] = record
         return record
@@ -776,25 +797,7 @@ class OutputFolder:
 
     def _write_manifest(self, data: bytes) -> None:
         p = self._path / MANIFEST_NAME
-        try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{MANIFEST_NAME}.", suffix=".tmp", dir=self._path)
-        except OSError as e:
-            raise fs_error(p, e) from None
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-                f.flush()
-                os.fsync(f.fileno())
-            os.chmod(tmp, 0o666 & ~self._umask)
-            os.replace(tmp, p)
-        except OSError as e:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise fs_error(p, e) from None
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
+        _replace_atomically(p, _bytes(data), lambda: 0o666 & ~self._umask)
 
     def _release(self) -> None:
         if self._fd is None:
@@ -1396,23 +1399,7 @@ def write_file(path: str | os.PathLike[str], data: bytes | str) -> Path:
     mid-write leaves any previous version intact. File-system failures are InputErrors."""
     p = Path(path)
     raw = data.encode("utf-8") if isinstance(data, str) else data
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    except OSError as e:
-        raise fs_error(p, e) from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(raw)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, p.stat().st_mode & 0o777 if p.exists() else 0o666 & ~_umask())
-        os.replace(tmp, p)
-    except OSError as e:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise fs_error(p, e) from None
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    _replace_atomically(
+        p, _bytes(raw), lambda: p.stat().st_mode & 0o777 if p.exists() else 0o666 & ~_umask()
+    )
     return p
