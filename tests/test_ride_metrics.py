@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.linalg import expm
 
 from clihelp import run_cli
 from ridetherm.analysis.modal import frequency_response
@@ -26,6 +27,7 @@ from ridetherm.io.scenario import build, load_scenario, paper_scenario, parse_sc
 from ridetherm.model.builders import Part, chain
 from ridetherm.model.linear import linear_vehicle
 from ridetherm.model.presets import MASSES, paper_vehicle
+from ridetherm.solve.codegen import filter_step
 from ridetherm.solve.engine import Case, Solver, simulate
 from ridetherm.studies import ride_metrics
 from ridetherm.studies.ride_metrics import (
@@ -194,6 +196,26 @@ def test_the_ride_observer_equals_the_histories_where_the_grid_resolves_the_road
         np.testing.assert_allclose(
             getattr(kernel, name), getattr(histories, name), rtol=1e-10, err_msg=name
         )
+
+
+@pytest.mark.parametrize("h", [1e-3, 2.5e-4])
+def test_the_observer_filter_step_multiplied_out_is_rk4_stage_by_stage(h):
+    # the kernel steps the W_k filter once per step by M x + Σ_s G_s u_s; classic RK4 of
+    # ẋ = A x + B u with the stage inputs u_1 … u_4, stage by stage, gives the same state
+    f = ride_metrics.ride_observer()
+    A, B = np.array(f.A), np.array(f.B)
+    M, Gs = filter_step(f, h)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x, u = rng.normal(size=f.order), rng.normal(size=4)
+        k1 = A @ x + B * u[0]
+        k2 = A @ (x + h / 2 * k1) + B * u[1]
+        k3 = A @ (x + h / 2 * k2) + B * u[2]
+        k4 = A @ (x + h * k3) + B * u[3]
+        rk4 = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        np.testing.assert_allclose(M @ x + u @ Gs, rk4, rtol=1e-13, atol=1e-15 * np.abs(x).max())
+    # constant input over the step: RK4 of a linear system is its exponential to order 4
+    assert np.abs(M - expm(h * A)).max() < (h * np.abs(A).max()) ** 5
 
 
 def test_metrics_of_stored_runs_are_those_of_their_histories():

@@ -22,7 +22,10 @@ quantity, so the arithmetic vectorises across the runs; the stages run as loops 
 lanes, two stages a loop (1–2, then 3 with the next step's stage 0), each of which fits the
 registers. Its excitation comes in blocks of :data:`SUB_STEPS` steps from a group-local buffer
 in the same lane layout, filled from samples shared by every run, samples per run, or a
-per-run harmonic synthesis done here (one BLAS product per block).
+per-run harmonic synthesis done here (one BLAS product per block). With the ride observer
+(a linear comfort filter driven by the vehicle), the stages keep only the filter's input and
+the filter takes its RK4 step once per step, multiplied out (:func:`filter_step`): the numbers
+of integrating its states in every stage, with a quarter fewer operations (paper chain).
 
 The text depends only on the topology and on the sources of this module and of the laws,
 whose hash is part of the module's name, so a stale compiled kernel is never used.
@@ -32,9 +35,12 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from ..model.laws import damper_force, spring_force
 from .topology import Topology
@@ -141,9 +147,10 @@ class _Layout:
         self.nf = 0 if f is None else f.order
         self.npar = t.n_parameter + (0 if f is None else n)  # + the comfort weights
         self.ns = 2 * m + (0 if f is None else RIDE_SUMS + 4 * m)  # sums per lane
-        self.ny = 2 * n + self.nf  # positions, velocities, then the filter states
+        self.nx = 2 * n  # positions and velocities: the states the RK4 stages advance
+        self.ny = self.nx + self.nf  # the state: then the filter's (stepped in closed form)
         self.na = 1 + m  # input work W, then the energy dissipated per element
-        self.nd = self.ny + self.na  # derivatives of the extended state
+        self.nd = self.nx + self.na  # derivatives the stages sum
         rows: dict[str, int] = {}
         at = 0
         for name, size in (
@@ -157,7 +164,8 @@ class _Layout:
             ("DO", m if f is not None else 0),  # D_e there (ride observer)
             ("FO", m if f is not None else 0),  # F_e there (ride observer)
             ("BAD", 1),  # lane flagged by the bounds check
-            ("T", self.ny),  # trial state of the next stage
+            ("AC", 3 if f is not None else 0),  # comfort acceleration at stages 1-3 of a step
+            ("T", self.nx),  # trial state of the next stage
             ("S", self.nd),  # running stage sum k1 + 2 k2 + 2 k3
         ):
             rows[name] = at
@@ -244,9 +252,10 @@ def _rhs_body(
         body.append(f"{indent}a{i}{tag} = ({_sum(force_terms[i])}) * {p[i]}")
     body.append(f"{indent}dW{tag} = {_sum(work)}")
     derivs = list(v) + [f"a{i}{tag}" for i in range(n)]
-    if filt is not None and fs is not None:  # the ride observer's filter, driven by a_c
+    if filt is not None:  # the ride observer's input: the comfort point's acceleration a_c
         wc = p[t.n_parameter : t.n_parameter + n]
         body.append(f"{indent}ac{tag} = {' + '.join(f'{wc[i]} * a{i}{tag}' for i in range(n))}")
+    if filt is not None and fs is not None:  # the filter's derivatives, driven by a_c
         for k in range(filt.order):
             terms = [
                 f"{filt.A[k][j]!r} * {fs[j]}" for j in range(filt.order) if filt.A[k][j] != 0.0
@@ -271,21 +280,23 @@ def _inline(
     tag: str,
     f: Filter | None = None,
 ) -> list[str]:
-    """The right-hand side inline for lane ``r``: the state from buffer rows ``state`` (or the
-    local names given), the excitation from the rows of point ``ex`` (0, 1, 2: the step's
-    start, middle, end), the parameters from rows ``prow``. Defines ``k{tag}_i`` (derivatives)
-    and ``dv{tag}_i`` (deformations)."""
+    """The right-hand side inline for lane ``r``: the positions and velocities from buffer
+    rows ``state`` (or the local names given), the excitation from the rows of point ``ex``
+    (0, 1, 2: the step's start, middle, end), the parameters from rows ``prow``. Defines
+    ``k{tag}_i`` (derivatives of the ``nd`` summed quantities), ``dv{tag}_i`` (deformations)
+    and, with the ride observer ``f``, ``ac{tag}`` (its input; the filter itself is stepped in
+    closed form, see :func:`_filter_step`)."""
     R, L = lay.rows, lay.lanes
     if isinstance(state, str):
-        lines = [f"{indent}y{i}{tag} = w[{(R[state] + i) * L} + r]" for i in range(lay.ny)]
-        y = [f"y{i}{tag}" for i in range(lay.ny)]
+        lines = [f"{indent}y{i}{tag} = w[{(R[state] + i) * L} + r]" for i in range(lay.nx)]
+        y = [f"y{i}{tag}" for i in range(lay.nx)]
     else:
         lines, y = [], list(state)
     X = lay.rows["X"] + ex * t.n_excitation
     x = [f"w[{(X + c) * L} + r]" for c in range(t.n_excitation)]
     p = [f"w[{(R[prow] + k) * L} + r]" for k in range(lay.npar)]
     n = t.n_dof
-    body, derivs, checks = _rhs_body(t, y[:n], y[n : 2 * n], x, p, indent, tag, f, y[2 * n :])
+    body, derivs, checks = _rhs_body(t, y[:n], y[n : 2 * n], x, p, indent, tag, f)
     lines += body
     lines += [f"{indent}k{tag}_{i} = {d}" for i, d in enumerate(derivs)]
     lines += [f"{indent}dv{tag}_{i} = {c}" for i, c in enumerate(checks)]
@@ -303,6 +314,57 @@ def _fused(lay: _Layout) -> bool:
     return lay.nd <= FUSE_LIMIT
 
 
+#: RK4 of the linear filter ``ẋ = A x + B u`` over one step of length h, ``H = h A``, with the
+#: inputs ``u_1 … u_4`` of its four stages: ``x⁺ = (I + H + H²/2 + H³/6 + H⁴/24) x
+#: + (h/6) Σ_s (Σ_k c_sk H^k) B u_s`` — the stages multiplied out. ``c_sk`` per stage:
+RK4_INPUT = ((1.0, 1.0, 0.5, 0.25), (2.0, 1.0, 0.5), (2.0, 1.0), (1.0,))
+
+
+def _filter_powers(f: Filter) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """``A^k`` (k = 0 … 4) and ``A^k B`` (k = 0 … 3) of the filter."""
+    A, B = np.array(f.A, dtype=float), np.array(f.B, dtype=float)
+    Ak = [np.eye(f.order)]
+    for _ in range(4):
+        Ak.append(Ak[-1] @ A)
+    return Ak, [a @ B for a in Ak[:4]]
+
+
+def filter_step(f: Filter, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The RK4 step of the ride observer's filter multiplied out (:data:`RK4_INPUT`): ``M``
+    (order × order) and ``G`` (4 × order), so that ``x⁺ = M x + Σ_s G[s] u_s`` is the RK4 step
+    of ``ẋ = A x + B u`` with stage inputs ``u_s`` (up to round-off). The kernel evaluates the
+    same polynomials in ``h`` (:func:`_filter_step`)."""
+    Ak, AkB = _filter_powers(f)
+    M = sum(h**k / math.factorial(k) * Ak[k] for k in range(5))
+    G = np.array([h / 6 * sum(c * h**k * AkB[k] for k, c in enumerate(cs)) for cs in RK4_INPUT])
+    return M, G
+
+
+def _filter_step(f: Filter) -> tuple[list[str], list[list[int]], list[list[bool]]]:
+    """The coefficients of :func:`filter_step` as source evaluated once per kernel call (they
+    depend on the step ``h``): ``fm{i}_{j}`` and ``fg{s}_{i}``; with the entries of ``M`` that
+    can be non-zero (of ``A``'s pattern: a cascade of sections is block lower triangular) and
+    of ``G``."""
+    Ak, AkB = _filter_powers(f)
+    nz = np.any([a != 0.0 for a in Ak], axis=0)
+    cols = [[j for j in range(f.order) if nz[i, j]] for i in range(f.order)]
+    lines = ["    hp = (1.0, h, h * h, h * h * h, h * h * h * h)"]
+    for i in range(f.order):
+        for j in cols[i]:
+            terms = [f"hp[{k}] * {Ak[k][i, j] / math.factorial(k)!r}" for k in range(5)]
+            lines.append(f"    fm{i}_{j} = {' + '.join(terms)}")
+    gnz = []
+    for s, cs in enumerate(RK4_INPUT):
+        row = []
+        for i in range(f.order):
+            terms = [f"hp[{k + 1}] * {c * AkB[k][i] / 6.0!r}" for k, c in enumerate(cs)]
+            row.append(any(AkB[k][i] != 0.0 for k in range(len(cs))))
+            if row[-1]:
+                lines.append(f"    fg{s}_{i} = {' + '.join(terms)}")
+        gnz.append(row)
+    return lines, cols, gnz
+
+
 def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[str]]:
     """The three lane loops of a step, written into ``run_groups`` (a call per loop and step
     would cost a single run about a third of its time).
@@ -310,24 +372,31 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
     The two stages of a loop read their parameters from two copies (rows ``P`` and ``P2``):
     from one copy the compiler keeps them in registers across both stages and spills other
     values instead (bench/README.md).
+
+    With the ride observer ``f``, the stages keep its input ``a_c`` (rows ``AC``) and the
+    filter is stepped once per step, after the last stage, by the RK4 step multiplied out
+    (:func:`filter_step`): the same numbers as integrating its states in every stage, with a
+    matrix product in place of four stage evaluations.
     """
-    R, L, ny, na, nd, m = lay.rows, lay.lanes, lay.ny, lay.na, lay.nd, t.n_element
+    R, L, nx, ny, na, nd, m = lay.rows, lay.lanes, lay.nx, lay.ny, lay.na, lay.nd, t.n_element
     i16, i20 = " " * 16, " " * 20
+    ac = R.get("AC", 0)
     st0 = [f"{i16}for r in range(nl):"]
     st0 += _inline(t, lay, "Y", 0, "P", i20, "a", f)
     st0 += [f"{i20}w[{(R['S'] + i) * L} + r] = ka_{i}" for i in range(nd)]
     st0 += [
         f"{i20}w[{(R['T'] + i) * L} + r] = w[{(R['Y'] + i) * L} + r] + hh * ka_{i}"
-        for i in range(ny)
+        for i in range(nx)
     ]
-    st0 += [f"{i20}w[{(R['PO'] + e) * L} + r] = ka_{ny + 1 + e}" for e in range(m)]
+    st0 += [f"{i20}w[{(R['PO'] + e) * L} + r] = ka_{nx + 1 + e}" for e in range(m)]
     if f is not None:  # the state's deformations and forces, for the t = 0 sample
+        st0 += [f"{i20}w[{ac * L} + r] = aca"]
         st0 += [f"{i20}w[{(R['DO'] + e) * L} + r] = dva_{e}" for e in range(m)]
         st0 += [f"{i20}w[{(R['FO'] + e) * L} + r] = F{e}a" for e in range(m)]
 
     if not _fused(lay):  # one stage per loop: a large vehicle's stage fills the registers alone
         s12 = []
-        for hx, prow in (("hh", "P"), ("h", "P2")):  # stages 2 and 3
+        for stage, (hx, prow) in enumerate((("hh", "P"), ("h", "P2")), start=1):  # 2 and 3
             s12 += [f"{i16}for r in range(nl):"]
             s12 += _inline(t, lay, "T", 1, prow, i20, "a", f)
             s12 += [
@@ -336,13 +405,15 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
             ]
             s12 += [
                 f"{i20}w[{(R['T'] + i) * L} + r] = w[{(R['Y'] + i) * L} + r] + {hx} * ka_{i}"
-                for i in range(ny)
+                for i in range(nx)
             ]
+            if f is not None:
+                s12 += [f"{i20}w[{(ac + stage) * L} + r] = aca"]
     else:
         s12 = [f"{i16}for r in range(nl):"]
         s12 += _inline(t, lay, "T", 1, "P", i20, "a", f)
-        s12 += [f"{i20}t{i} = w[{(R['Y'] + i) * L} + r] + hh * ka_{i}" for i in range(ny)]
-        s12 += _inline(t, lay, [f"t{i}" for i in range(ny)], 1, "P2", i20, "b", f)
+        s12 += [f"{i20}t{i} = w[{(R['Y'] + i) * L} + r] + hh * ka_{i}" for i in range(nx)]
+        s12 += _inline(t, lay, [f"t{i}" for i in range(nx)], 1, "P2", i20, "b", f)
         s12 += [
             f"{i20}w[{(R['S'] + i) * L} + r] = (w[{(R['S'] + i) * L} + r] "
             f"+ 2.0 * ka_{i}) + 2.0 * kb_{i}"
@@ -350,33 +421,44 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
         ]
         s12 += [
             f"{i20}w[{(R['T'] + i) * L} + r] = w[{(R['Y'] + i) * L} + r] + h * kb_{i}"
-            for i in range(ny)
+            for i in range(nx)
         ]
+        if f is not None:
+            s12 += [f"{i20}w[{(ac + 1) * L} + r] = aca", f"{i20}w[{(ac + 2) * L} + r] = acb"]
 
     s30 = [f"{i16}for r in range(nl):"]
     s30 += _inline(t, lay, "T", 2, "P", i20, "a", f)
-    for i in range(ny):
+    for i in range(nx):
         y_i, s_i = (R["Y"] + i) * L, (R["S"] + i) * L
         s30.append(f"{i20}n{i} = w[{y_i} + r] + h6 * (w[{s_i} + r] + ka_{i})")
         s30.append(f"{i20}w[{(R['Y'] + i) * L} + r] = n{i}")
     for a in range(na):
-        i = ny + a
+        i = nx + a
         s30.append(f"{i20}w[{(R['A'] + a) * L} + r] += h6 * (w[{(R['S'] + i) * L} + r] + ka_{i})")
+    if f is not None:  # the filter's RK4 step multiplied out, from its stage inputs
+        _, cols, gnz = _filter_step(f)
+        u = [f"w[{(ac + s) * L} + r]" for s in range(3)] + ["aca"]
+        for i in range(f.order):
+            terms = [f"fm{i}_{j} * w[{(R['Y'] + nx + j) * L} + r]" for j in cols[i]]
+            terms += [f"fg{s}_{i} * {u[s]}" for s in range(4) if gnz[s][i]]
+            s30.append(f"{i20}n{nx + i} = {' + '.join(terms) or '0.0'}")
+        s30 += [f"{i20}w[{(R['Y'] + nx + i) * L} + r] = n{nx + i}" for i in range(f.order)]
     if not _fused(lay):  # stage 3 alone; the next stage 0 in a loop of its own, from Y
         s30 += [f"{i16}for r in range(nl):"]
         s30 += [f"{i20}n{i} = w[{(R['Y'] + i) * L} + r]" for i in range(ny)]
-    s30 += _inline(t, lay, [f"n{i}" for i in range(ny)], 2, "P2", i20, "b", f)
+    s30 += _inline(t, lay, [f"n{i}" for i in range(nx)], 2, "P2", i20, "b", f)
     s30 += [f"{i20}w[{(R['S'] + i) * L} + r] = kb_{i}" for i in range(nd)]
-    s30 += [f"{i20}w[{(R['T'] + i) * L} + r] = n{i} + hh * kb_{i}" for i in range(ny)]
+    s30 += [f"{i20}w[{(R['T'] + i) * L} + r] = n{i} + hh * kb_{i}" for i in range(nx)]
     # the new state's power; summed (weight ow = 1) where it is an output sample
     for e in range(m):
-        pe = f"kb_{ny + 1 + e}"
+        pe = f"kb_{nx + 1 + e}"
         s30.append(f"{i20}w[{(R['PO'] + e) * L} + r] = {pe}")
         s30.append(f"{i20}w[{(R['SP'] + e) * L} + r] += ow * {pe}")
         s30.append(f"{i20}w[{(R['SP'] + m + e) * L} + r] += ow * {pe} * {pe}")
     if f is not None:  # the ride observer: the filter output and every element's D and F
+        s30.append(f"{i20}w[{ac * L} + r] = acb")
         sp = R["SP"] + 2 * m
-        yw = " + ".join(f"{c!r} * n{2 * t.n_dof + k}" for k, c in enumerate(f.C) if c != 0.0)
+        yw = " + ".join(f"{c!r} * n{nx + k}" for k, c in enumerate(f.C) if c != 0.0)
         s30.append(f"{i20}yw = {yw or '0.0'}")
         s30.append(f"{i20}yw2 = yw * yw")
         s30.append(f"{i20}w[{sp * L} + r] += ow * yw2")
@@ -426,7 +508,7 @@ def _rhs_functions(t: Topology, lay: _Layout, f: Filter | None) -> list[str]:
         "def rhs_array(y, x, p, out):",
         '    """rhs on arrays: y the state (q, q̇), x the excitation, p the parameters."""',
         f"    k, dv = rhs({', '.join([f'y[{i}]' for i in range(lay.ny)] + [f'x[{c}]' for c in range(t.n_excitation)] + [f'p[{k}]' for k in range(lay.npar)])})",  # noqa: E501
-        f"    for i in range({lay.nd}):",
+        f"    for i in range({len(derivs)}):",
         "        out[i] = k[i]",
         "",
         "",
@@ -498,7 +580,7 @@ import numpy as np
 FM = {{"contract"}}  # fused multiply-add only: NaN and inf keep their meaning
 L = {lay.lanes}
 SUB = {SUB_STEPS}
-NY, NA, ND, NE, NQ, NPAR, NV = {lay.ny}, {lay.na}, {lay.nd}, {t.n_element}, \\
+NY, NA, ND, NE, NQ, NPAR, NV = {lay.ny}, {lay.na}, {lay.ny + lay.na}, {t.n_element}, \\
     {t.n_excitation}, {lay.npar}, {lay.nv}
 NS = {lay.ns}  # sums per run (power, then the ride observer's)
 NF = {lay.nf}  # filter states (ride observer)
@@ -517,6 +599,8 @@ def aligned_zeros(n):
     Y, A, P, P2, X, SP, PO, DO, FO, BAD = (
         R[k] for k in ("Y", "A", "P", "P2", "X", "SP", "PO", "DO", "FO", "BAD")
     )
+    # the ride observer's filter step: its coefficients depend on h, once per call
+    fstep = "\n".join(_filter_step(f)[0]) if f is not None else ""
     driver = f'''
 
 @nb.njit(cache=True, nogil=True, fastmath=FM)
@@ -538,6 +622,7 @@ def run_groups(g_lo, g_hi, params, xsh, xpr, basis, coef, src, h, n_out, substep
     bv2 = min(bound_v * bound_v, big)
     hh = 0.5 * h
     h6 = h / 6.0
+{fstep}
     W = NQ * L
     blk = SUB * substeps  # internal steps per block
     rows = 2 * blk + 1  # half-step samples per block

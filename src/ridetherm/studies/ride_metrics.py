@@ -19,12 +19,13 @@ Every statistic is taken over the output samples of the record from its zero ini
 as the heat statistics are (Table 3): ``a_w = (1/(N+1) Σ_k a_w(t_k)²)^(1/2)`` of the weighted
 acceleration with the weighting started at rest with the run (ISO 2631-1, 6.1, over the
 exposure). A batch (a design of thousands of runs) gets them from the batch engine's ride
-observer, which integrates the weighting as extra states in its RK4 step
-(:func:`batch_metrics`); a run that keeps its histories (``ridetherm run``) from its
-histories (:func:`ride_from_histories`: the acceleration from the equations of motion at
-every output sample, weighted by :func:`ridetherm.analysis.ride.weighted_signal`). Both give
-the same numbers (to ≈ 1e-8). :func:`linear_analysis` gives the modes and frequency
-responses of a scenario's vehicle at rest and at its operating point.
+observer, which steps the weighting's states with every RK4 step (their RK4 step multiplied
+out, :func:`ridetherm.solve.codegen.filter_step`; :func:`batch_metrics`); a run that keeps
+its histories (``ridetherm run``) from its histories (:func:`ride_from_histories`: the
+acceleration from the equations of motion at every output sample, weighted by
+:func:`ridetherm.analysis.ride.weighted_signal`). Both give the same numbers (to ≈ 1e-8).
+:func:`linear_analysis` gives the modes and frequency responses of a scenario's vehicle at
+rest and at its operating point.
 
 >>> from ridetherm.model.presets import MASSES, paper_vehicle
 >>> loads = static_wheel_loads(paper_vehicle(MASSES["ice"]))
@@ -703,8 +704,8 @@ def batch_metrics(
     """Run a batch and give its heat and ride metrics.
 
     The runs keep only their summaries (memory does not grow with the record); with ride
-    metrics, the batch engine's ride observer integrates the ISO 2631-1 ``W_k`` weighting of
-    the comfort-point acceleration and the element statistics inside its RK4 step
+    metrics, the batch engine's ride observer steps the ISO 2631-1 ``W_k`` weighting of the
+    comfort-point acceleration with its RK4 step and sums the element statistics
     (``simulate(…, store=False, ride=…)``; a kernel variant of its own, compiled once per
     topology).
 
