@@ -71,6 +71,7 @@ as the fix (the paper's own settings, ``dt = 1 ms`` against a 500 Hz road harmon
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -189,26 +190,34 @@ def rk4_max_step(eigenvalues: np.ndarray) -> float:
     >>> round(rk4_max_step(np.array([1000j])), 7)     # imaginary axis: 2√2/|λ|
     0.0028284
     """
-    lam = np.asarray(eigenvalues, dtype=complex).reshape(-1)
+    return float(_max_steps([np.asarray(eigenvalues, dtype=complex).reshape(-1)])[0])
+
+
+def _max_steps(eigenvalue_sets: Sequence[np.ndarray]) -> np.ndarray:
+    """:func:`rk4_max_step` of each set of eigenvalues, all scanned and bisected at once."""
+    lam = np.concatenate([np.asarray(e, dtype=complex).reshape(-1) for e in eigenvalue_sets])
+    owner = np.repeat(np.arange(len(eigenvalue_sets)), [np.size(e) for e in eigenvalue_sets])
     mag = np.abs(lam)
-    lam, mag = lam[mag > 0], mag[mag > 0]
+    lam, mag, owner = lam[mag > 0], mag[mag > 0], owner[mag > 0]
+    out = np.full(len(eigenvalue_sets), math.inf)
     if lam.size == 0:
-        return math.inf
+        return out
     u = lam / mag  # unit directions
     bad = ~_stable(np.multiply.outer(u, _Z_SCAN))  # (m, S)
     radius = np.full(lam.size, math.inf)
-    for j in np.flatnonzero(bad.any(axis=1)):
-        i = int(bad[j].argmax())
-        lo = _Z_SCAN[i - 1] if i > 0 else 0.0
+    rows = np.flatnonzero(bad.any(axis=1))
+    if rows.size:  # bisection of each crossing, all directions at once
+        i = bad[rows].argmax(axis=1)
+        lo = np.where(i > 0, _Z_SCAN[np.maximum(i - 1, 0)], 0.0)
         hi = _Z_SCAN[i]
+        d = u[rows]
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            if _stable(np.asarray(mid * u[j])):
-                lo = mid
-            else:
-                hi = mid
-        radius[j] = lo
-    return float(np.min(radius / mag))
+            ok = _stable(mid * d)
+            lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+        radius[rows] = lo
+    np.minimum.at(out, owner, radius / mag)
+    return out
 
 
 # --- static stability -------------------------------------------------------------------------
@@ -584,13 +593,11 @@ def _step_path(
     vehicle: Vehicle, rate: np.ndarray, deflection: np.ndarray
 ) -> tuple[np.ndarray, list[np.ndarray]]:
     """RK4 limit [s] and eigenvalues at ``s · bound`` for ``s`` on :data:`PATH_POINTS` points."""
-    steps, eigs = [], []
+    eigs = []
     for s in np.linspace(0.0, 1.0, PATH_POINTS):
         k, c = tangents(vehicle, s * deflection, s * rate)
-        lam = np.linalg.eigvals(state_matrix(vehicle, k, c))
-        steps.append(rk4_max_step(lam))
-        eigs.append(lam)
-    return np.array(steps), eigs
+        eigs.append(np.linalg.eigvals(state_matrix(vehicle, k, c)))
+    return _max_steps(eigs), eigs
 
 
 def _highest(case: Case) -> tuple[str, float]:
