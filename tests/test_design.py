@@ -17,6 +17,8 @@ from ridetherm.analysis.ride import weighting
 from ridetherm.errors import InputError
 from ridetherm.io.scenario import build, load_scenario, parse_scenario
 from ridetherm.studies.design import (
+    _Cases,
+    _points,
     chosen_scenario,
     design,
     design_dataset,
@@ -249,6 +251,32 @@ def test_the_front_table_shows_a_chosen_front_design_and_no_dominated_one(capsys
     text = capsys.readouterr().out
     assert str(n) not in table_rows(text) and "12 shown" in text
     assert f"design {n}," in " ".join(text.split())
+
+
+@pytest.mark.parametrize(
+    ("vary", "parts"),
+    [
+        # each factor sets the laws of its own element: the tyre, the suspension, the mount
+        (
+            ("vehicle.x9=3000:12000:3", "vehicle.x11=1000:20000:3:log", "vehicle.x1=1.5e5:2.5e5:2"),
+            {0: {1}, 1: {2}, 2: {0}},
+        ),
+        (("vehicle.x9=3000:12000:3", "vehicle.x10=3000:9000:3"), None),  # one damper's two
+        (("vehicle.x9=3000:12000:3", "vehicle.m2=1500:1700:3"), None),  # a mass: more than laws
+    ],
+)
+def test_grid_vehicles_combined_from_each_factor_alone_are_the_vehicles_built(vary, parts):
+    s = load_scenario(SCENARIOS / "paper-ice.toml")
+    factors = [parse_factor(s, v) for v in vary]
+    cases = _Cases(s, factors)
+    expected = None if parts is None else {i: frozenset(e) for i, e in parts.items()}
+    assert cases.parts == expected
+    pts = _points(factors, "grid", None, 0)
+    rows = [[pts[f.name][i] for f in factors] for i in range(pts[factors[0].name].size)]
+    rows.append([f.base for f in factors])  # the scenario's own design
+    rows.append([5555.0] + [f.base for f in factors[1:]])  # a value off the grid
+    for values in rows:
+        assert cases.case(values).vehicle == cases.scenario(values).vehicle.build(), values
 
 
 def test_paper_design_front_with_the_paper_design_placed(tmp_path, monkeypatch, capsys):

@@ -25,6 +25,7 @@ gravity and ``y`` to the left moves by ``z − x θ + y φ`` (pitch ``θ`` posit
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -174,6 +175,19 @@ class ForceInput:
         object.__setattr__(self, "acts_on", tuple((str(d), float(c)) for d, c in self.acts_on))
 
 
+def _law_matrices(elements: Sequence[Element]) -> list[np.ndarray]:
+    """Spring and damper coefficients of the elements, zero-padded (read-only)."""
+    laws = []
+    for attr in ("spring", "damper"):
+        coefs = [getattr(el, attr).coefficients for el in elements]
+        a = np.zeros((len(coefs), max(len(c) for c in coefs)))
+        for e, c in enumerate(coefs):
+            a[e, : len(c)] = c
+        a.setflags(write=False)
+        laws.append(a)
+    return laws
+
+
 @dataclass(frozen=True)
 class Vehicle:
     """A vertical vehicle model: DOFs, elements, powertrain force inputs.
@@ -259,13 +273,7 @@ class Vehicle:
         acts = tuple(tuple(sorted({index[d] for d, _ in f.acts_on})) for f in self.forces)
         roads = tuple(e for e, el in enumerate(self.elements) if el.road is not None)
         M = np.array([d.inertia for d in self.dofs])
-        laws = []
-        for attr in ("spring", "damper"):
-            coefs = [getattr(el, attr).coefficients for el in self.elements]
-            a = np.zeros((m, max(len(c) for c in coefs)))
-            for e, c in enumerate(coefs):
-                a[e, : len(c)] = c
-            laws.append(a)
+        laws = _law_matrices(self.elements)
         comfort = np.zeros(n)
         names = [d.name for d in self.dofs]
         if self.comfort:
@@ -282,10 +290,43 @@ class Vehicle:
                     else names[0]
                 )
             comfort[index[pick]] = 1.0
-        laws.append(comfort)
-        for a in (M, *laws):
-            a.setflags(write=False)
-        object.__setattr__(self, "_matrices", (B, G, (conn, acts, roads), M, *laws))
+        comfort.setflags(write=False)
+        M.setflags(write=False)
+        object.__setattr__(self, "_matrices", (B, G, (conn, acts, roads), M, *laws, comfort))
+
+    def with_elements(self, replaced: Mapping[int, Element]) -> Vehicle:
+        """This vehicle with some elements replaced by ones that differ only in their laws
+        (a design varying element coefficients builds its vehicles so).
+
+        Parameters
+        ----------
+        replaced : mapping of int to Element
+            Element index → its replacement: the same name, kind, connections and road
+            contact; its laws are validated already (they are an Element's).
+
+        Raises
+        ------
+        ValueError
+            A replacement that differs in more than its laws (build that vehicle anew).
+        """
+        els = list(self.elements)
+        for e, new in replaced.items():
+            old = els[e]
+            if (new.name, new.kind, new.connects, new.road) != (
+                old.name,
+                old.kind,
+                old.connects,
+                old.road,
+            ):
+                raise ValueError(f"element {e} differs in more than its laws")
+            els[e] = new
+        out = object.__new__(Vehicle)
+        for name in ("dofs", "forces", "comfort"):
+            object.__setattr__(out, name, getattr(self, name))
+        object.__setattr__(out, "elements", tuple(els))
+        B, G, topo, M, *_, comfort = self._matrices
+        object.__setattr__(out, "_matrices", (B, G, topo, M, *_law_matrices(out.elements), comfort))
+        return out
 
     # --- labels ------------------------------------------------------------------------------
 
