@@ -664,10 +664,12 @@ def _batch(
         xsh = np.zeros((m, max(1, n_kind[0])))
         xpr = np.zeros((G, m, n_kind[1] * lanes)) if n_kind[1] else np.zeros((1, 1, 1))
         shared = [c for c in cols if c.kind == 0]
-        if shared:
-            smp = sample([c.series[0] for c in shared], t0, hh, m, first=2 * k * s0)
-            for c, v in zip(shared, smp, strict=True):
-                xsh[:, c.index] = v[int(c.rate)]
+        if shared:  # a road's value and rate columns are one series, sampled once
+            row = {id(c.series[0]): c.series[0] for c in shared}
+            smp = sample(list(row.values()), t0, hh, m, first=2 * k * s0)
+            at = {key: i for i, key in enumerate(row)}
+            for c in shared:
+                xsh[:, c.index] = smp[at[id(c.series[0])], int(c.rate)]
         for c in cols:
             if c.kind == 1:
                 smp = sample(c.series, t0, hh, m, first=2 * k * s0)[:, int(c.rate)].T  # (m, B)
