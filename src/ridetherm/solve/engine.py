@@ -23,7 +23,7 @@ import itertools
 import os
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -367,14 +367,14 @@ def threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-#: Time chunks a batch of one lane group is cut into, so that sampling the excitation of one
-#: overlaps the kernel's integration of the one before (measured: bench/README.md).
+#: Time chunks a batch of one lane group is cut into, so that sampling the excitation of the
+#: next ones overlaps the kernel's integration of one (measured: bench/README.md).
 OVERLAP_CHUNKS = 4
 _SAMPLER: list[ThreadPoolExecutor] = []
 
 
 def _sampler() -> ThreadPoolExecutor:
-    """The one thread that samples the next time chunk's excitation."""
+    """The one thread that samples the coming time chunks' excitation."""
     if not _SAMPLER:
         _SAMPLER.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="ridetherm-sample"))
     return _SAMPLER[0]
@@ -621,13 +621,14 @@ def _batch(
     per_step = 2 * k * per_sample + (8 * 2 * B * (ny + ne) if store else 0)
     chunk = max(1, min(solver.chunk, N, int(CHUNK_BYTES // max(per_step, 1.0))))
     # one lane group takes one core: with another core free, the record is cut into a few
-    # chunks and the next chunk's excitation is sampled on it while the kernel runs (sampling
-    # is about half of a single run's time); two chunks are then held at once, each of half
+    # chunks whose excitation is sampled on it, up to two chunks ahead of the kernel, while
+    # the main thread samples the first chunk and runs the kernel (sampling a chunk takes
+    # longer than integrating it); three chunks are then held at once, each of a third of
     # the length, so the memory stays that of one
     overlap = G == 1 and threads() > 1 and N >= OVERLAP_CHUNKS * BLOCK
     if overlap:  # (rounded up to whole sampling blocks, so that there are no more chunks)
         quarter = -(-N // OVERLAP_CHUNKS)
-        chunk = max(1, min(chunk // 2, -(-quarter // (BLOCK // 2)) * (BLOCK // 2)))
+        chunk = max(1, min(chunk // 3, -(-quarter // (BLOCK // 2)) * (BLOCK // 2)))
     if chunk < N:  # a whole number of sampling blocks: a window's samples are the record's
         chunk = max(BLOCK // 2, chunk // (BLOCK // 2) * (BLOCK // 2))
 
@@ -685,12 +686,21 @@ def _batch(
         )
         return xsh, xpr, basis
 
-    ahead = None  # the next chunk's excitation, sampled while the kernel runs this one
-    for s0 in range(0, N, chunk):
+    starts = range(0, N, chunk)
+    ahead: dict[int, Future] = {}  # chunks being sampled on the sampler thread
+
+    def look_ahead(j: int) -> None:
+        if overlap and j < len(starts) and j not in ahead:
+            ahead[j] = _sampler().submit(excitation, starts[j])
+
+    look_ahead(1)  # the second chunk is sampled while this thread samples the first
+    for j, s0 in enumerate(starts):
         nc = min(chunk, N - s0)
-        xsh, xpr, basis = excitation(s0) if ahead is None else ahead.result()
-        args = None  # the chunk before goes before the next one is made: two chunks at most
-        ahead = _sampler().submit(excitation, s0 + chunk) if overlap and s0 + chunk < N else None
+        f = ahead.pop(j, None)
+        xsh, xpr, basis = excitation(s0) if f is None else f.result()
+        args = None  # the chunk before goes before another is made: three chunks at most
+        look_ahead(j + 1)
+        look_ahead(j + 2)
         out = np.zeros((B, nc + 1, ny + ne)) if store else np.zeros((0, 1, 1))
 
         args = (
