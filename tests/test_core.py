@@ -684,6 +684,28 @@ def test_a_single_run_sampled_ahead_is_the_run_sampled_in_one_piece(monkeypatch)
         np.testing.assert_array_equal(getattr(ahead[1], name), getattr(whole[1], name), name)
 
 
+def test_runs_sharing_a_road_sampled_per_run_equal_runs_with_their_own_copy():
+    # a sweep over road fields samples each distinct road once (per-run columns, no kernel
+    # synthesis); runs given copies of the same roads, each sampled alone, give the same bits
+    roads = [paper_road(speed=20.0, A0=a, B0=4e-5, seed=1) for a in (1e-2, 2e-2, 3e-2)]
+    vehicle = chain((80, 1600, 375), PAPER_PARTS, PAPER_NAMES)
+    force = (ice_force(rpm=1500),)
+    solver = Solver(steps=2048)
+    shared = [Case(vehicle, (roads[i % 3],), force) for i in range(7)]
+    own = [
+        Case(
+            vehicle,
+            (HarmonicSeries(r.frequencies.copy(), r.amplitudes.copy(), r.phases.copy()),),
+            force,
+        )
+        for r in (roads[i % 3] for i in range(7))
+    ]
+    a, b = (simulate(cs, solver, store=False, synthesise=False) for cs in (shared, own))
+    for name in ("rms", "mean", "energy"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert np.unique(a.rms[:, 0]).size == 3  # three roads, not one
+
+
 # --- 8. refusals ----------------------------------------------------------------------------
 
 

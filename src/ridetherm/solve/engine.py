@@ -671,11 +671,24 @@ def _batch(
             at = {key: i for i, key in enumerate(row)}
             for c in shared:
                 xsh[:, c.index] = smp[at[id(c.series[0])], int(c.rate)]
+        # each distinct series once (a sweep's runs share a few), and a road's value and rate
+        # columns from one sampling
+        both: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for c in cols:
             if c.kind == 1:
-                smp = sample(c.series, t0, hh, m, first=2 * k * s0)[:, int(c.rate)].T  # (m, B)
+                key = id(c.series)
+                got = both.pop(key, None)
+                if got is None:
+                    distinct = {id(s): s for s in c.series}
+                    at = {i: n for n, i in enumerate(distinct)}
+                    got = (
+                        sample(list(distinct.values()), t0, hh, m, first=2 * k * s0),
+                        np.array([at[id(s)] for s in c.series]),
+                    )
+                    if not c.rate:
+                        both[key] = got
                 pad = np.zeros((m, G * lanes))
-                pad[:, :B] = smp
+                pad[:, :B] = got[0][got[1], int(c.rate)].T  # (m, B)
                 xpr[:, :, c.index * lanes : (c.index + 1) * lanes] = pad.reshape(
                     m, G, lanes
                 ).transpose(1, 0, 2)
