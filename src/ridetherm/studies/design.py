@@ -484,6 +484,13 @@ class _Cases:
         vf = [i for i, f in enumerate(self.factors) if f.section == "vehicle"]
         if len(vf) >= 2 and all(self.factors[i].levels for i in vf):
             self.parts = self._separable(vf)
+            for end in (0, -1):  # two corners of the grid, combined and built
+                values = [f.levels[end] if f.section == "vehicle" else f.base for f in factors]
+                if (
+                    self.parts is not None
+                    and self._vehicle(values) != self._section("vehicle", values)[1]
+                ):
+                    self.parts = None
 
     def scenario(self, values: Sequence[Any]) -> Scenario:
         """The scenario of one design (its values in the order of the factors)."""
@@ -537,6 +544,8 @@ class _Cases:
         return self.cache[key]
 
     def _separable(self, vf: list[int]) -> dict[int, frozenset[int]] | None:
+        """The elements each vehicle factor ``vf`` sets over its levels, if they are laws
+        only and no two factors set one element; else ``None``."""
         touched: dict[int, frozenset[int]] = {}
         try:
             for i in vf:
@@ -548,12 +557,6 @@ class _Cases:
             return None
         if any(touched[i] & touched[j] for k, i in enumerate(vf) for j in vf[k + 1 :]):
             return None
-        self.parts = touched
-        for end in (0, -1):  # two corners, built and combined
-            values = [f.levels[end] if f.section == "vehicle" else f.base for f in self.factors]
-            if self._vehicle(values) != self._section("vehicle", values)[1]:
-                self.parts = None
-                return None
         return touched
 
     def _vehicle(self, values: Sequence[Any]) -> Any:
