@@ -40,3 +40,19 @@ def test_carpet_figure_has_one_line_per_parameter_level():
     assert len(drawn) == p1.size + p2.size
     np.testing.assert_array_equal(drawn[0].get_ydata(), y[0])
     np.testing.assert_array_equal(drawn[p1.size].get_ydata(), y[:, 0])
+
+
+def test_a_carpet_of_a_fine_grid_draws_eleven_lines_a_parameter_and_says_so():
+    p1, p2 = np.linspace(1.0, 4.0, 30), np.linspace(10.0, 20.0, 25)
+    x = p1[:, None] + 0.1 * p2[None, :]
+    y = p1[:, None] * p2[None, :]
+    fig = plot_carpet(x, y, p1, p2, ("c [N s/m]", "k [N/m]"), ("a_w [m/s²]", "DLC [-]"))
+    drawn = [ln for ln in fig.axes[0].get_lines() if len(ln.get_xdata())]
+    assert len(drawn) == 11 + 11
+    # the first and the last level of each parameter are among them
+    np.testing.assert_array_equal(drawn[0].get_ydata(), y[0])
+    np.testing.assert_array_equal(drawn[10].get_ydata(), y[-1])
+    np.testing.assert_array_equal(drawn[11].get_ydata(), y[:, 0])
+    np.testing.assert_array_equal(drawn[21].get_ydata(), y[:, -1])
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert legend == ["constant c [N s/m] (11 of 30 levels)", "constant k [N/m] (11 of 25 levels)"]

@@ -104,6 +104,11 @@ def plot_pareto(
     return fig
 
 
+def _spread(n: int, most: int) -> np.ndarray:
+    """At most ``most`` of the indices ``0 … n − 1``, evenly spread, first and last kept."""
+    return np.unique(np.linspace(0, n - 1, min(n, max(2, most))).round().astype(int))
+
+
 def plot_carpet(
     x: np.ndarray,
     y: np.ndarray,
@@ -112,13 +117,15 @@ def plot_carpet(
     names: tuple[str, str],
     labels: tuple[str, str],
     *,
+    max_lines: int = 11,
     ax: Axes | None = None,
 ) -> Figure:
     """Carpet plot: two metrics over a two-parameter grid, lines of constant parameter.
 
     The classic picture of the ride trade-off (e.g. a_w against DLC over a grid of damper
     coefficient and spring stiffness): one line per level of each parameter, labelled at
-    its end.
+    its end — of at most ``max_lines`` levels of each, evenly spread from the first to the
+    last (a carpet of a hundred lines a parameter is a grey area, and its labels overlap).
 
     Parameters
     ----------
@@ -131,6 +138,9 @@ def plot_carpet(
         Parameter names with units, e.g. ``("c_s [N s/m]", "k_s [N/m]")``.
     labels : (str, str)
         Axis labels of ``x`` and ``y`` with units.
+    max_lines : int
+        Lines drawn of each parameter at most (default 11: a line every tenth of the range);
+        the legend says when levels are left out.
     ax : matplotlib Axes, optional
         Draw into this axis; default a new figure.
 
@@ -145,14 +155,17 @@ def plot_carpet(
             "x, y shapes", (X.shape, Y.shape), f"both ({a.size}, {b.size}) = (len p1, len p2)", ""
         )
     fig, ax = _axes(ax)
-    for i, v in enumerate(a):
+    shown = [_spread(a.size, max_lines), _spread(b.size, max_lines)]
+    for i in shown[0]:
         ax.plot(X[i], Y[i], "-", color="C0", lw=1.0)
-        ax.annotate(f"{v:.3g}", (X[i, -1], Y[i, -1]), fontsize="x-small", color="C0")
-    for j, v in enumerate(b):
+        ax.annotate(f"{a[i]:.3g}", (X[i, -1], Y[i, -1]), fontsize="x-small", color="C0")
+    for j in shown[1]:
         ax.plot(X[:, j], Y[:, j], "--", color="C1", lw=1.0)
-        ax.annotate(f"{v:.3g}", (X[-1, j], Y[-1, j]), fontsize="x-small", color="C1")
-    ax.plot([], [], "-", color="C0", label=f"constant {names[0]}")
-    ax.plot([], [], "--", color="C1", label=f"constant {names[1]}")
+        ax.annotate(f"{b[j]:.3g}", (X[-1, j], Y[-1, j]), fontsize="x-small", color="C1")
+    for k, (style, color) in enumerate((("-", "C0"), ("--", "C1"))):
+        n = (a, b)[k].size
+        some = f" ({len(shown[k])} of {n} levels)" if len(shown[k]) < n else ""
+        ax.plot([], [], style, color=color, label=f"constant {names[k]}{some}")
     ax.set_xlabel(labels[0])
     ax.set_ylabel(labels[1])
     ax.grid(True, lw=0.3)
