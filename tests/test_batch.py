@@ -222,6 +222,23 @@ def test_sweep_of_the_speed_in_km_per_h():
         _close(r.rms[i], _one(s.model_copy(update={"road": road})).rms[0])
 
 
+def test_a_log_sweep_is_evenly_spaced_in_the_logarithm_and_drawn_on_a_log_axis():
+    from ridetherm.present.plots.sweep import plot_sweep
+
+    s = _short(paper_scenario("ice"), steps=400)
+    v = parse_vary("vehicle.x9=1000:16000:5:log")
+    assert parse_vary(v.text) == v  # the study plan writes it back
+    r = sweep(s, [v])
+    np.testing.assert_allclose(r.values[0], [1000.0, 2000.0, 4000.0, 8000.0, 16000.0], rtol=1e-14)
+    for i, x in enumerate(r.values[0]):
+        vehicle = s.vehicle.model_copy(update={"x9": float(x)})
+        _close(r.rms[i], _one(s.model_copy(update={"vehicle": vehicle})).rms[0])
+    assert {ax.get_xscale() for ax in plot_sweep(r).axes} == {"log"}
+    linear = sweep(s, [parse_vary("vehicle.x9=1000:16000:3")])
+    np.testing.assert_array_equal(linear.values[0], [1000.0, 8500.0, 16000.0])
+    assert {ax.get_xscale() for ax in plot_sweep(linear).axes} == {"linear"}
+
+
 def test_sweep_of_the_road_class_is_categorical_and_scales_the_heat_by_four():
     # a linear paper chain without engine on ISO 8608 roads: one class up is four times the
     # PSD (ISO 8608:2016), the same phases, so the profile doubles and every heat rate, a
@@ -286,6 +303,8 @@ def test_an_interrupted_sweep_resumes_from_its_stored_chunks(tmp_path):
         ("road.harmonics=10.5,20", "--vary road.harmonics"),
         ("road.speed=-5,10", "--vary road.speed"),
         ("vehicle.m1=-1:2:3", "--vary vehicle.m1"),
+        ("vehicle.x9=0:2000:3:log", "--vary vehicle.x9"),  # a logarithm needs START > 0
+        ("vehicle.x9=1:2:3:cubic", "--vary vehicle.x9"),
         ("road.spacing=linear,cubic", "--vary road.spacing"),
         ("road.kind=1,2", "--vary road.kind"),
     ],

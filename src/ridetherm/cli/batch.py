@@ -205,12 +205,13 @@ def sweep(
         list[str],
         typer.Option(
             "--vary",
-            metavar="FIELD=START:STOP:COUNT",
-            help="A scenario field by its path and its values: START:STOP:COUNT (values may "
-            "carry units, e.g. road.speed=50km/h:130km/h:9) or V1,V2,… (also categories, e.g. "
-            "road.road_class=B,C,D). List items by index or name: vehicle.masses[1], "
-            "vehicle.elements.suspension.damper[0], vehicle.front.tyre.spring[0]. Once or "
-            "twice.",
+            metavar="FIELD=START:STOP:COUNT[:log]",
+            help="A scenario field by its path and its values: START:STOP:COUNT, evenly spaced "
+            "(values may carry units, e.g. road.speed=50km/h:130km/h:9; ending in :log, evenly "
+            "in their logarithm, e.g. vehicle.x9=1000:20000:9:log) or V1,V2,… (also "
+            "categories, e.g. road.road_class=B,C,D). List items by index or name: "
+            "vehicle.masses[1], vehicle.elements.suspension.damper[0], "
+            "vehicle.front.tyre.spring[0]. Once or twice.",
         ),
     ],
     folder: OutOpt = None,

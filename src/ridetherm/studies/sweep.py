@@ -54,8 +54,9 @@ MAX_VALUES = 100_000
 
 @dataclass(frozen=True)
 class Vary:
-    """One swept field as the user wrote it: ``FIELD=START:STOP:COUNT`` or ``FIELD=V1,V2,…``
-    (values may carry units; non-numeric values are categories)."""
+    """One swept field as the user wrote it: ``FIELD=START:STOP:COUNT[:log]`` or
+    ``FIELD=V1,V2,…`` (values may carry units; non-numeric values are categories; ``:log``
+    spaces the values evenly in their logarithm, as ``ridetherm design`` does)."""
 
     name: str
     parts: tuple[Part, ...]
@@ -63,31 +64,41 @@ class Vary:
     stop: str = ""
     count: int = 0
     items: tuple[str, ...] = ()
+    log: bool = False
 
     @property
     def text(self) -> str:
         """The field as ``parse_vary`` reads it back."""
-        spec = f"{self.start}:{self.stop}:{self.count}" if self.count else ",".join(self.items)
-        return f"{self.name}={spec}"
+        if not self.count:
+            return f"{self.name}={','.join(self.items)}"
+        return f"{self.name}={self.start}:{self.stop}:{self.count}{':log' if self.log else ''}"
 
 
 def parse_vary(text: str) -> Vary:
     """``"powertrain.rpm=800:6000:53"``, ``"road.speed=50 km/h:130 km/h:9"``,
-    ``"road.road_class=B,C,D"`` → :class:`Vary` (the count is checked before anything is
-    allocated)."""
+    ``"vehicle.x9=1000:20000:9:log"``, ``"road.road_class=B,C,D"`` → :class:`Vary` (the count
+    is checked before anything is allocated)."""
     if not isinstance(text, str) or "=" not in text:
         raise InputError(
             "--vary",
             text,
-            "FIELD=START:STOP:COUNT or FIELD=V1,V2,…",
+            "FIELD=START:STOP:COUNT[:log] or FIELD=V1,V2,…",
             "e.g. --vary powertrain.rpm=800:6000:53",
         )
     name, spec = (x.strip() for x in text.split("=", 1))
     parts = tuple(parse_path(name))
     if ":" in spec:
         pieces = [p.strip() for p in spec.split(":")]
+        log = len(pieces) == 4 and pieces[3].lower() in ("log", "lin")
+        if log:
+            log = pieces.pop().lower() == "log"
         if len(pieces) != 3 or not all(pieces):
-            raise InputError(f"--vary {name}", spec, "START:STOP:COUNT")
+            raise InputError(
+                f"--vary {name}",
+                spec,
+                "START:STOP:COUNT, optionally ending in :log",
+                "e.g. 800:6000:53 or 1000:20000:9:log",
+            )
         try:
             count = int(pieces[2])
         except ValueError:
@@ -101,7 +112,7 @@ def parse_vary(text: str) -> Vary:
                 f"a COUNT from 1 to {MAX_VALUES:,}",
                 "use a coarser grid, or split the sweep",
             )
-        return Vary(name, parts, pieces[0], pieces[1], count)
+        return Vary(name, parts, pieces[0], pieces[1], count, log=log)
     items = tuple(v.strip() for v in spec.split(",") if v.strip())
     if not items:
         raise InputError(f"--vary {name}", spec, "at least one value")
@@ -152,7 +163,14 @@ def _values(s: Scenario, v: Vary) -> tuple[list[Any], np.ndarray, str]:
     if isinstance(current, int | float) and not (v.items and not _numeric(v.items[0], unit)):
         if v.count:
             a, b = _number(v.start, unit, field_name), _number(v.stop, unit, field_name)
-            raw = np.linspace(a, b, v.count)
+            if v.log and not (a > 0 and b > 0):
+                raise InputError(
+                    field_name,
+                    f"{v.start}:{v.stop}:{v.count}:log",
+                    "START > 0 and STOP > 0 for :log (values even in their logarithm)",
+                    "use a positive range, or drop :log",
+                )
+            raw = np.geomspace(a, b, v.count) if v.log else np.linspace(a, b, v.count)
         else:
             raw = np.array([_number(x, unit, field_name) for x in v.items])
         if isinstance(current, int):

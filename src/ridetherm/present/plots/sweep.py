@@ -107,6 +107,16 @@ def _x(r: SweepResult) -> tuple[np.ndarray, list[str] | None]:
     return v.astype(float), None
 
 
+def _log_spaced(v: np.ndarray) -> bool:
+    """Values of a sweep made with ``:log`` (evenly spaced in their logarithm, not linearly):
+    drawn on a log axis."""
+    if v.dtype.kind not in "fi" or v.size < 3 or not np.all(v > 0):
+        return False
+    steps = np.diff(np.log(v.astype(float)))
+    even_log = np.allclose(steps, steps[0], rtol=1e-9)
+    return bool(even_log and not np.allclose(np.diff(v), v[1] - v[0]))
+
+
 def plot_sweep_line(
     r: SweepResult,
     element: str | int,
@@ -139,6 +149,8 @@ def plot_sweep_line(
     ax.plot(x, y, marker="o", ms=3, lw=1.0, label=r.element_names[i], color=color)
     if ticks is not None:
         ax.set_xticks(x, ticks)
+    if _log_spaced(r.values[0]):
+        ax.set_xscale("log")
     ax.set_xlabel(_label(r, 0))
     ax.set_ylabel(name)
     ax.grid(True, lw=0.3)
@@ -192,6 +204,8 @@ def plot_sweep_map(
     for a, v in enumerate(r.values):
         if v.dtype.kind in "US":
             (ax.set_xticks if a == 0 else ax.set_yticks)(xs[a], [str(x) for x in v])
+        elif _log_spaced(v):
+            (ax.set_xscale if a == 0 else ax.set_yscale)("log")
     ax.set_xlabel(_label(r, 0))
     ax.set_ylabel(_label(r, 1))
     return fig
