@@ -103,7 +103,12 @@ def parse_vary(text: str) -> Vary:
             count = int(pieces[2])
         except ValueError:
             raise InputError(
-                f"--vary {name}", pieces[2], "a whole number of values (COUNT)"
+                f"--vary {name}",
+                pieces[2],
+                "a whole number of values (COUNT)",
+                f"a sweep needs its COUNT, e.g. {pieces[0]}:{pieces[1]}:9:log"
+                if pieces[2].lower() in ("log", "lin")
+                else "",
             ) from None
         if not 1 <= count <= MAX_VALUES:
             raise InputError(
