@@ -529,21 +529,31 @@ def test_no_plots_writes_no_png(tmp_path, monkeypatch, capsys):
 # --- long runs --------------------------------------------------------------------------------
 
 
-def test_million_steps_bounded_memory_and_exact_time_grid():
+def test_million_steps_bounded_memory_and_exact_time_grid(monkeypatch):
     case, _ = build(paper_scenario("ice"))
     sv = Solver(dt=1e-3, steps=1_000_000)
     simulate(case, Solver(steps=10), store=False)  # load the kernel outside the measurement
-    peaks = []
-    for steps in (2 * 65_536, sv.steps):  # two time chunks, and fifteen
+
+    def peak(steps: int, threads: int) -> tuple[int, object]:
+        monkeypatch.setenv("RIDETHERM_THREADS", str(threads))
         tracemalloc.start()
         r = simulate(case, Solver(dt=1e-3, steps=steps), store=False)
-        peaks.append(tracemalloc.get_traced_memory()[1])
+        out = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    assert r.success.all() and np.all(np.isfinite(r.rms))
+        assert r.success.all() and np.all(np.isfinite(r.rms))
+        return out, r
+
     # nothing stored: the memory of one time chunk of excitation, whatever the record length
-    # (a stored double per output step would add 8 MB)
+    # (a stored double per output step would add 8 MB); on one thread, two time chunks and
+    # sixteen
+    peaks = [peak(2 * 65_536, 1)[0], peak(sv.steps, 1)[0]]
     assert peaks[1] < 1.05 * peaks[0] + 2**20, peaks
-    assert peaks[1] < 64 * 2**20, peaks
+    # with a second thread sampling up to two chunks ahead, three chunks of a third of the
+    # length: no more than the memory of one (how far ahead it gets depends on the machine's
+    # load, so the bound is the one-thread run's, not a shorter run's)
+    ahead, r = peak(sv.steps, 2)
+    assert ahead < peaks[1], (ahead, peaks)
+    assert max(peaks[1], ahead) < 64 * 2**20, peaks
     t = sv.time()
     k = np.arange(sv.steps + 1)
     assert np.array_equal(t, k * 1e-3) and t[-1] == 1000.0
