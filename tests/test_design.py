@@ -334,6 +334,42 @@ def test_paper_design_front_with_the_paper_design_placed(tmp_path, monkeypatch, 
     )
 
 
+def test_a_front_of_every_design_says_how_to_narrow_it(tmp_path, monkeypatch, capsys):
+    # x9 trades suspension heat and a_w against DLC and x11 moves all three a little: on this
+    # grid no design beats another in all three, and the table can show only some of them
+    grid = ["--vary", "vehicle.x9=2000:20000:4", "--vary", "vehicle.x11=1000:20000:4:log"]
+    hint = "Every feasible design is non-dominated"
+    code, text, err = run_cli(
+        ["design", SCENARIOS / "paper-ice.toml", *grid, "--out", tmp_path / "all"],
+        monkeypatch,
+        capsys,
+    )
+    assert code == 0, err
+    rows = read_csv(tmp_path / "all" / "design.csv")
+    assert len(rows) == 16 and all(r["on_front"] == "1" for r in rows)
+    flat = " ".join(text.split())
+    assert hint in flat and "--objective" in flat and "--constraint" in flat
+    # two objectives that move together: a front of one design, and no hint
+    code, text, err = run_cli(
+        [
+            "design",
+            SCENARIOS / "paper-ice.toml",
+            *grid,
+            "--objective",
+            "heat_suspension",
+            "--objective",
+            "a_w",
+            "--out",
+            tmp_path / "two",
+        ],
+        monkeypatch,
+        capsys,
+    )
+    assert code == 0, err
+    assert sum(r["on_front"] == "1" for r in read_csv(tmp_path / "two" / "design.csv")) == 1
+    assert hint not in " ".join(text.split())
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

@@ -529,6 +529,16 @@ def _print_design(r: Any, names: list[str]) -> None:
         + (f"; {len(shown)} shown, all in front.csv" if shown.size < front.size else "")
     )
     out.print(table(title, cols, rows, right=cols[1:-1]))
+    feasible = int(r.feasible.sum())
+    if r.front.size == feasible and feasible > len(shown):  # the front is no choice yet
+        out.print(
+            styled(
+                f"Every feasible design is non-dominated: none is better than another in all "
+                f"of {', '.join(objs)}. To narrow the choice, minimise fewer objectives "
+                "(--objective, repeated) or bound some (--constraint, e.g. 'a_w<=0.63').",
+                "dim",
+            )
+        )
     if r.constraints:
         out.print(
             styled(
