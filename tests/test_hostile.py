@@ -405,6 +405,40 @@ def test_a_sweep_with_diverged_runs_says_how_many_and_exits_3(tmp_path, monkeypa
 # --- 8. interrupts ------------------------------------------------------------------------------
 
 
+def test_ctrl_c_inside_an_llvm_callback_is_delivered_once_it_returns(monkeypatch):
+    # LLVM's C code calls llvmlite's object-cache hooks while numba compiles a kernel; a
+    # KeyboardInterrupt raised inside one is dropped ("Exception ignored") and the command
+    # ran on. The handler holds it there and delivers it again once the hook has returned.
+    def hook() -> str:  # stands for ExecutionEngine._raw_object_cache_notify
+        cli._stop(signal.SIGINT, sys._getframe())  # no exception: here it would be lost
+        return "returned"
+
+    monkeypatch.setattr(cli, "_callback_codes", lambda: {hook.__code__})
+    before = signal.signal(signal.SIGINT, cli._stop)
+    try:
+        try:
+            returned = hook()
+        except KeyboardInterrupt:
+            pytest.fail("raised inside the hook, where LLVM would drop it")
+        assert returned == "returned"
+        with pytest.raises(KeyboardInterrupt):  # delivered again, outside the hook
+            deadline = time.monotonic() + 5.0
+            while time.monotonic() < deadline:
+                time.sleep(0.01)
+    finally:
+        signal.signal(signal.SIGINT, before)
+    with pytest.raises(KeyboardInterrupt):  # anywhere else, at once
+        cli._stop(signal.SIGINT, sys._getframe())
+    # the real hooks are the ones named, once numba has loaded llvmlite
+    import llvmlite.binding.executionengine as ee
+
+    monkeypatch.undo()
+    assert cli._callback_codes() == {
+        ee.ExecutionEngine._raw_object_cache_notify.__code__,
+        ee.ExecutionEngine._raw_object_cache_getbuffer.__code__,
+    }
+
+
 def test_ctrl_c_leaves_no_empty_folder_and_no_traceback(tmp_path):
     # 2·10⁷ RK4 steps: seconds of work, so that the interrupt lands while it runs however
     # loaded the machine is

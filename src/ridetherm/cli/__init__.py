@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import sys
 import traceback
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.text import Text
@@ -90,20 +90,60 @@ def _fail(e: BaseException, code: int) -> None:
     sys.exit(code)
 
 
-def _terminated(signum: int, frame: object) -> None:
-    """SIGTERM (a scheduler's kill, a closed terminal) stops like Ctrl-C: the output folder
-    says what it kept, and no lock or temporary file is left."""
+#: Python functions that LLVM's C code calls back while numba compiles or loads a kernel
+#: (llvmlite's object-cache hooks): an exception raised inside them is printed as "Exception
+#: ignored" and dropped, and the command would run on as if Ctrl-C had not been pressed.
+_LLVM_CALLBACKS = ("_raw_object_cache_notify", "_raw_object_cache_getbuffer")
+#: Delay [s] before an interrupt that arrived inside such a callback is delivered again.
+_REDELIVER = 0.05
+
+
+def _callback_codes() -> set[object]:
+    mod = sys.modules.get("llvmlite.binding.executionengine")  # not imported: no callback
+    engine = getattr(mod, "ExecutionEngine", None)
+    return {getattr(engine, n).__code__ for n in _LLVM_CALLBACKS if hasattr(engine, n)}
+
+
+def _stop(signum: int, frame: Any) -> None:
+    """Ctrl-C, and SIGTERM (a scheduler's kill, a closed terminal), stop the command: the
+    output folder says what it kept, and no lock or temporary file is left. An interrupt
+    that lands inside an LLVM callback, where the exception would be dropped, is delivered
+    again a moment later, once the callback has returned."""
+    import _thread
+    import threading
+
+    codes = _callback_codes()
+    f = frame
+    while f is not None and codes:
+        if f.f_code in codes:
+            threading.Timer(_REDELIVER, _thread.interrupt_main, args=(signum,)).start()
+            return
+        f = f.f_back
     raise KeyboardInterrupt
 
 
 def main() -> None:
     """Entry point of the ``ridetherm`` console script."""
     import signal
+    import threading
 
+    main_thread = threading.current_thread() is threading.main_thread()  # signals go there
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM) if main_thread}
+    if before.get(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _stop)
+    if before.get(signal.SIGINT) is signal.default_int_handler:  # not where it is ignored
+        signal.signal(signal.SIGINT, _stop)
+    try:
+        _run()
+    finally:  # the caller's handlers back (the tests call main in their own process)
+        for s, handler in before.items():
+            if handler is not None:
+                signal.signal(s, handler)
+
+
+def _run() -> None:
     from ..errors import InputError, RidethermError, SimulationError
 
-    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, _terminated)
     try:
         # the command is invoked directly rather than through ``app()``, whose own handling
         # turns Ctrl-C into a bare exit code and loses what the output folder kept
