@@ -480,6 +480,7 @@ class _Cases:
         self.s = s
         self.factors = list(factors)
         self.cache: dict[tuple[Any, ...], Any] = {}
+        self.own = [f.base for f in self.factors]  # the scenario's own design
         self.parts: dict[int, frozenset[int]] | None = None  # factor → the elements it sets
         vf = [i for i, f in enumerate(self.factors) if f.section == "vehicle"]
         if len(vf) >= 2 and all(self.factors[i].levels for i in vf):
@@ -523,10 +524,10 @@ class _Cases:
         from the scenario's own vehicle — ``None`` where it changes more than element laws."""
         key = ("alone", i, x)
         if key not in self.cache:
-            values = [f.base for f in self.factors]
+            values = list(self.own)
             values[i] = x
             v = self._section("vehicle", values)[1]
-            base = self._section("vehicle", [f.base for f in self.factors])[1]
+            base = self._section("vehicle", self.own)[1]
             self.cache[key] = None
             if (v.dofs, v.forces, v.comfort, len(v.elements)) == (
                 base.dofs,
@@ -570,7 +571,7 @@ class _Cases:
                 if changed is None or not changed.keys() <= es:  # off the grid and not alike
                     return self._section("vehicle", values)[1]
                 elements.update(changed)
-            base = self._section("vehicle", [f.base for f in self.factors])[1]
+            base = self._section("vehicle", self.own)[1]
             self.cache[key] = base.with_elements(elements)
         return self.cache[key]
 
