@@ -24,13 +24,12 @@ wheel at ``t = at/v``, a wheel ``x`` behind it ``x/v`` later.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
 from .harmonic import HarmonicSeries
-from .profile import SampledProfile, SampledSignal, sample_signals
+from .profile import OnBase, SampledProfile, SampledSignal
 
 __all__ = ["EVENT_KINDS", "EventTrack", "RoadEvent", "event_shape"]
 
@@ -103,15 +102,13 @@ def event_shape(e: RoadEvent, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
 
 
 @dataclass(frozen=True, eq=False)
-class EventTrack(SampledSignal):
+class EventTrack(OnBase):
     """A track of any road with events on it: ``u(t) = base(t) + Σ z̄_i(v (t − delay))``.
 
-    As a :class:`HarmonicSeries` it is the base road's lines (the events are transients, not
-    part of the spectrum the stability pre-check linearises on); its values are the base's plus
-    the enveloped events'.
+    As a :class:`HarmonicSeries` it is the base road's lines (:class:`OnBase`); its values are
+    the base's plus the enveloped events'.
     """
 
-    base: Any = None  # HarmonicSeries (or a sampled profile)
     events: tuple[RoadEvent, ...] = ()
     envelope: float | None = 0.25
     speed: float = 1.0
@@ -171,20 +168,7 @@ class EventTrack(SampledSignal):
             dz += (zp - zm) / b
         return z, dz
 
-    def __call__(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        t = np.asarray(t, dtype=float)
-        x = self.speed * (t - self.delay)
-        z, dz = self.profile(np.atleast_1d(x))
-        zb, rb = self.base(t)
-        return zb + z.reshape(t.shape), rb + self.speed * dz.reshape(t.shape)
-
-    def sample(
-        self, t0: float, h: float, n: int, *, first: int | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Value and rate at ``t_j = t0 + j h`` (``(first + j) h`` with ``first``, as a
-        sampled profile)."""
-        j = np.arange(n, dtype=float)
-        t = t0 + j * h if first is None else (first + j) * h
-        base = sample_signals([self.base], t0, h, n, first=first)[0]
+    def transient(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The events' height [m] and its rate [m/s] at times ``t`` [s]."""
         z, dz = self.profile(self.speed * (t - self.delay))
-        return base[0] + z, base[1] + self.speed * dz
+        return z, self.speed * dz

@@ -29,6 +29,7 @@ from .harmonic import sample as sample_harmonics
 __all__ = [
     "RATE_TAIL",
     "SPLINE_DEGREE",
+    "OnBase",
     "SampledProfile",
     "SampledSignal",
     "moving_average",
@@ -102,6 +103,38 @@ class SampledSignal(HarmonicSeries):
         """This input with the rearmost wheel ``lead`` [m] behind the front axle starting on
         the first point of a sampled profile (unchanged for others)."""
         return self
+
+
+@dataclass(frozen=True, eq=False)
+class OnBase(SampledSignal):
+    """An input of a ``base`` input plus a transient on top of it (subclasses give
+    :meth:`transient`): ``u(t) = base(t) + transient(t)``, the base sampled as it is fed alone.
+
+    As a :class:`HarmonicSeries` it is its base's lines (a transient is not part of the
+    spectrum the stability pre-check linearises on).
+    """
+
+    base: Any = None  # HarmonicSeries (or a sampled profile)
+
+    def transient(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The transient's value and rate at times ``t`` [s]."""
+        raise NotImplementedError
+
+    def __call__(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        u, du = self.transient(np.atleast_1d(t))
+        b, db = self.base(t)
+        return b + u.reshape(t.shape), db + du.reshape(t.shape)
+
+    def sample(
+        self, t0: float, h: float, n: int, *, first: int | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Value and rate at ``t_j = t0 + j h`` (``(first + j) h`` with ``first``)."""
+        j = np.arange(n, dtype=float)
+        t = t0 + j * h if first is None else (first + j) * h
+        base = sample_signals([self.base], t0, h, n, first=first)[0]
+        u, du = self.transient(t)
+        return base[0] + u, base[1] + du
 
 
 @dataclass(frozen=True, eq=False)

@@ -41,7 +41,7 @@ import numpy as np
 
 from ..errors import InputError
 from .harmonic import HarmonicSeries
-from .profile import SampledSignal, sample_signals
+from .profile import OnBase
 
 __all__ = [
     "COGGING",
@@ -204,13 +204,12 @@ def torque_lines(*parts: HarmonicSeries) -> HarmonicSeries:
 
 
 @dataclass(frozen=True, eq=False)
-class TorqueSteps(SampledSignal):
+class TorqueSteps(OnBase):
     """A torque of lines (``base``) plus steps ``ΔT_i`` ramped as half cosines over ``rise_i``
     from ``at_i`` [s]: ``T(t) = base(t) + Σ ΔT_i s((t − at_i)/rise_i)``,
     ``s(u) = (1 − cos π u)/2`` on ``[0, 1]`` (0 before, 1 after).
 
-    As a :class:`HarmonicSeries` it is its base's lines (a step is a transient, not part of the
-    spectrum the stability pre-check linearises on).
+    As a :class:`HarmonicSeries` it is its base's lines (:class:`OnBase`).
     """
 
     base: HarmonicSeries = field(default_factory=lambda: torque_lines())
@@ -250,7 +249,7 @@ class TorqueSteps(SampledSignal):
             for k in ("frequencies", "amplitudes", "phases")
         )
 
-    def steps(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def transient(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The steps' torque [N m] and its rate [N m/s] at times ``t``."""
         T = np.zeros_like(t)
         dT = np.zeros_like(t)
@@ -260,19 +259,3 @@ class TorqueSteps(SampledSignal):
             inside = (t > at) & (t < at + rise)
             dT += np.where(inside, d * 0.5 * np.pi / rise * np.sin(np.pi * u), 0.0)
         return T, dT
-
-    def __call__(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-        t = np.asarray(t, dtype=float)
-        T, dT = self.steps(np.atleast_1d(t))
-        b, db = self.base(t)
-        return b + T.reshape(t.shape), db + dT.reshape(t.shape)
-
-    def sample(
-        self, t0: float, h: float, n: int, *, first: int | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Value and rate at ``t_j = t0 + j h`` (``(first + j) h`` with ``first``)."""
-        j = np.arange(n, dtype=float)
-        t = t0 + j * h if first is None else (first + j) * h
-        base = sample_signals([self.base], t0, h, n, first=first)[0]
-        T, dT = self.steps(t)
-        return base[0] + T, base[1] + dT
