@@ -280,22 +280,15 @@ class TableRoad(_Envelope):
         return self
 
 
-class ProfileRoad(_Envelope):
-    """A road sampled in distance, read from a CSV file (distance_m, left_m[, right_m]):
-    measured, or exported by ``ridetherm road``."""
+class _MeasuredRoad(_Envelope):
+    """What a road read from a file has: the speed it is driven at, the trend removed and the
+    gaps filled."""
 
-    kind: Literal["profile"] = "profile"
-    file: str = Field(
-        min_length=1,
-        max_length=4096,
-        description="path of the profile CSV file (relative to the working folder)",
-        json_schema_extra={"unit": ""},
-    )
     speed: MPS = Q("m/s", 20.0, "assumption", "vehicle speed", ge=SPEED_MIN, le=SPEED_MAX)
     detrend: Literal["none", "mean", "linear"] = Field(
         "linear",
         description="removed from each track before the run: nothing, its mean, or its "
-        "least-squares line (a grade)",
+        "least-squares line (a grade; of a CRG file, its reference line's grade)",
         json_schema_extra={
             "unit": "",
             "source": "assumption: a constant grade is not vibration (ISO 8608 describes "
@@ -312,7 +305,20 @@ class ProfileRoad(_Envelope):
     )
 
 
-class CrgRoad(_Envelope):
+class ProfileRoad(_MeasuredRoad):
+    """A road sampled in distance, read from a CSV file (distance_m, left_m[, right_m]):
+    measured, or exported by ``ridetherm road``."""
+
+    kind: Literal["profile"] = "profile"
+    file: str = Field(
+        min_length=1,
+        max_length=4096,
+        description="path of the profile CSV file (relative to the working folder)",
+        json_schema_extra={"unit": ""},
+    )
+
+
+class CrgRoad(_MeasuredRoad):
     """A road surface in an OpenCRG file (ASAM OpenCRG; LRFI, LDFI, KRBI or KDBI): the two
     tracks read at ``lateral_offset ± track_width/2`` across its reference line."""
 
@@ -323,7 +329,6 @@ class CrgRoad(_Envelope):
         description="path of the .crg file (relative to the working folder)",
         json_schema_extra={"unit": ""},
     )
-    speed: MPS = Q("m/s", 20.0, "assumption", "vehicle speed", ge=SPEED_MIN, le=SPEED_MAX)
     track_width: Meter | None = Q(
         "m",
         None,
@@ -339,24 +344,6 @@ class CrgRoad(_Envelope):
         "the vehicle's centre line across the road, positive to the left (OpenCRG's v)",
         ge=-LENGTH_MAX,
         le=LENGTH_MAX,
-    )
-    detrend: Literal["none", "mean", "linear"] = Field(
-        "linear",
-        description="removed from each track before the run: nothing, its mean, or its "
-        "least-squares line (the reference line's grade)",
-        json_schema_extra={
-            "unit": "",
-            "source": "assumption: a constant grade is not vibration (ISO 8608 describes "
-            "the profile about its trend)",
-        },
-    )
-    max_gap: Meter = Q(
-        "m",
-        0.5,
-        "assumption: two tyre contact lengths",
-        "longest run of missing values interpolated linearly",
-        ge=0,
-        le=1e4,
     )
 
 
