@@ -18,8 +18,10 @@ points, a knee's slopes —, the road contacts); from an excitation only its
 frequencies, amplitudes and phases, which are summed directly,
 ``x(t) = Σ a sin(2π f t + φ)``, at every RK4 stage time. Classic RK4 (Kutta 1901; Hairer,
 Nørsett and Wanner, Solving Ordinary Differential Equations I, Springer 1993, §II.1) with
-``substeps`` internal steps of ``h = dt / substeps`` per output step, vectorised over runs.
-It is slow (a few microseconds per NumPy call) and meant for short records.
+``substeps`` internal steps of ``h = dt / substeps`` per output step, vectorised over runs
+and over the elements whose laws are of one kind (:func:`law_groups`: one NumPy call per law
+kind and RK4 stage, not one per element). It is slow (a few microseconds per NumPy call) and
+meant for short records.
 """
 
 from __future__ import annotations
@@ -36,34 +38,48 @@ __all__ = [
     "direct_sum",
     "integrate",
     "integrate_cases",
+    "law_groups",
 ]
 
 
-def _segments(x: np.ndarray, X: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The segment of the table ``(X, F)`` (rows increasing, shape (R, N)) each ``x`` (R,)
-    falls in — the first or last one beyond the table — its start and its slope."""
-    j = np.sum(x[:, None] >= X[:, 1:-1], axis=1)  # 0 … N − 2
-    r = np.arange(x.size)
-    slope = (F[r, j + 1] - F[r, j]) / (X[r, j + 1] - X[r, j])
-    return j, X[r, j], F[r, j], slope
+class _Table:
+    """Piecewise-linear tables ``(X, F)`` of shape (R, k, N), rows increasing, one per run and
+    element: each segment's start and slope, and the integral from the origin at every point."""
 
+    def __init__(self, X: np.ndarray, F: np.ndarray, origin: int | None = None) -> None:
+        X, F = np.ascontiguousarray(X), np.ascontiguousarray(F)
+        self.X, self.F = X, F
+        self.inner = X[..., 1:-1]
+        self.slope = (F[..., 1:] - F[..., :-1]) / (X[..., 1:] - X[..., :-1])
+        # A[r, e, j[r, e]] is A.flat[base[r, e] + j[r, e]] of a table A of shape (R, k, N)
+        self.base = (np.arange(X.shape[0] * X.shape[1]) * X.shape[2]).reshape(X.shape[:2])
+        self.base_slope = self.base // X.shape[2] * (X.shape[2] - 1)
+        if origin is not None:  # ∫₀^X[i] by the trapezoid of each segment (exact: F is linear)
+            area = np.concatenate(
+                [
+                    np.zeros((*X.shape[:-1], 1)),
+                    np.cumsum(0.5 * (F[..., 1:] + F[..., :-1]) * np.diff(X), axis=-1),
+                ],
+                axis=-1,
+            )
+            self.area = area - area[..., origin : origin + 1]  # from the origin (X = 0)
 
-def _interpolate(x: np.ndarray, X: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Linear interpolation in the table, extrapolated with its end segments."""
-    _, x0, f0, slope = _segments(x, X, F)
-    return f0 + slope * (x - x0)
+    def _segment(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The segment each ``x`` (R, k) falls in — the first or last one beyond the table —
+        its start and its slope."""
+        j = (x[..., None] >= self.inner).sum(axis=-1)  # 0 … N − 2
+        at = self.base + j
+        return at, self.X.take(at), self.F.take(at), self.slope.take(self.base_slope + j)
 
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """Linear interpolation in the table, extrapolated with its end segments."""
+        _, x0, f0, slope = self._segment(x)
+        return f0 + slope * (x - x0)
 
-def _integral(x: np.ndarray, X: np.ndarray, F: np.ndarray, origin: int) -> np.ndarray:
-    """``∫₀^x`` of the interpolated table (``X[:, origin] == 0``), segment by segment."""
-    area = np.concatenate(
-        [np.zeros((X.shape[0], 1)), np.cumsum(0.5 * (F[:, 1:] + F[:, :-1]) * np.diff(X), axis=1)],
-        axis=1,
-    )
-    area = area - area[:, origin : origin + 1]  # from the origin
-    j, x0, f0, slope = _segments(x, X, F)
-    r = np.arange(x.size)
-    return area[r, j] + f0 * (x - x0) + 0.5 * slope * (x - x0) ** 2
+    def integral(self, x: np.ndarray) -> np.ndarray:
+        """``∫₀^x`` of the interpolated table, segment by segment."""
+        at, x0, f0, slope = self._segment(x)
+        return self.area.take(at) + f0 * (x - x0) + 0.5 * slope * (x - x0) ** 2
 
 
 def _signed_table(
@@ -75,135 +91,165 @@ def _signed_table(
     return xs, fs
 
 
+def _kind(laws: Sequence[Any]) -> str:
+    """The one kind of a run's laws of an element."""
+    kind = type(laws[0]).__name__
+    if any(type(x).__name__ != kind for x in laws):
+        raise ValueError("laws of different kinds for one element")
+    return kind
+
+
+def _coefficients(laws: Sequence[Sequence[Any]]) -> np.ndarray:
+    """Polynomial coefficients ``c[r, e, p]`` (power ``p + 1``), zero-padded to the longest
+    law: a zero coefficient adds an exact ``+0`` to a finite sum."""
+    P = max(len(x.coefficients) for row in laws for x in row)
+    c = np.zeros((len(laws[0]), len(laws), P))
+    for e, row in enumerate(laws):
+        for r, x in enumerate(row):
+            c[r, e, : len(x.coefficients)] = x.coefficients
+    return c
+
+
+def _powers(x: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """``Σ_p c[..., p−1] x^p``, powers written out."""
+    out = np.zeros_like(x)
+    for p in range(c.shape[-1]):
+        out = out + c[..., p] * x ** (p + 1)
+    return out
+
+
 class ElementLaws:
-    """The spring and damper law of one element in every run of a batch, from the laws' own
-    fields, evaluated over the runs at once.
+    """The spring and the damper laws of a set of elements in every run of a batch, from the
+    laws' own fields, evaluated over the runs and those elements at once: the elements of one
+    group have laws of one kind (and tables of one length), in :func:`law_groups`.
 
     Parameters
     ----------
-    springs, dampers : sequence
-        One law per run (the element's ``spring`` and ``damper``), of one kind.
+    elements : sequence of int
+        The elements' indices in the vehicle (``k`` of them).
+    laws : sequence of sequence
+        Per element, one law per run (the element's ``spring`` or its ``damper``).
     """
 
-    def __init__(self, springs, dampers) -> None:
-        self.spring_kind = type(springs[0]).__name__
-        self.damper_kind = type(dampers[0]).__name__
-        for laws, kind in ((springs, self.spring_kind), (dampers, self.damper_kind)):
-            if any(type(x).__name__ != kind for x in laws):
-                raise ValueError("laws of different kinds for one element")
-        self.s = self._read(springs, self.spring_kind)
-        self.d = self._read(dampers, self.damper_kind)
-
-    @staticmethod
-    def _read(laws, kind: str) -> dict:
+    def __init__(self, elements: Sequence[int], laws: Sequence[Sequence[Any]]) -> None:
+        idx = np.asarray(elements, dtype=int)
+        run = np.arange(idx[0], idx[-1] + 1)
+        # the elements' columns of an (R, m) array: a slice where they follow one another
+        self.idx = slice(run[0], run[-1] + 1) if np.array_equal(idx, run) else idx
+        self.kind = _kind([x for row in laws for x in row])
+        kind = self.kind
         if kind in ("PolynomialSpring", "PolynomialDamper"):
-            P = max(len(x.coefficients) for x in laws)
-            c = np.zeros((len(laws), P))
-            for r, x in enumerate(laws):
-                c[r, : len(x.coefficients)] = x.coefficients
-            return {"c": c}
-        if kind == "TableSpring":
-            rows = []
-            for x in laws:
-                below = [
-                    (a, x.scale * f) for a, f in zip(x.deflections, x.forces, strict=True) if a < 0
-                ]
-                above = [
-                    (a, x.scale * f) for a, f in zip(x.deflections, x.forces, strict=True) if a > 0
-                ]
-                pts = [*below, (0.0, 0.0), *above]
-                rows.append(pts)
-            X = np.array([[a for a, _ in r] for r in rows])
-            F = np.array([[f for _, f in r] for r in rows])
-            return {"X": X, "F": F, "origin": sum(1 for a in laws[0].deflections if a < 0)}
-        if kind == "TableDamper":
+            self.c = _coefficients(laws)
+        elif kind == "TableSpring":
+            X, F = [], []
+            for row in laws:
+                X.append([]), F.append([])
+                for x in row:
+                    pairs = list(zip(x.deflections, x.forces, strict=True))
+                    below = [(a, x.scale * f) for a, f in pairs if a < 0]
+                    above = [(a, x.scale * f) for a, f in pairs if a > 0]
+                    pts = [*below, (0.0, 0.0), *above]
+                    X[-1].append([a for a, _ in pts]), F[-1].append([f for _, f in pts])
+            origin = sum(1 for a in laws[0][0].deflections if a < 0)
+            self.table = _Table(*(np.array(a).transpose(1, 0, 2) for a in (X, F)), origin)
+        elif kind == "TableDamper":
             tabs = [
-                _signed_table(
-                    x.rebound_velocity,
-                    [x.rebound_scale * f for f in x.rebound_force],
-                    x.compression_velocity,
-                    [x.compression_scale * f for f in x.compression_force],
-                )
-                for x in laws
+                [
+                    _signed_table(
+                        x.rebound_velocity,
+                        [x.rebound_scale * f for f in x.rebound_force],
+                        x.compression_velocity,
+                        [x.compression_scale * f for f in x.compression_force],
+                    )
+                    for x in row
+                ]
+                for row in laws
             ]
-            return {"X": np.array([t[0] for t in tabs]), "F": np.array([t[1] for t in tabs])}
-        if kind == "KneeDamper":
-            return {
-                "up": np.array([x.rebound for x in laws]),
-                "down": np.array([x.compression for x in laws]),
-            }
-        if kind in ("Stop", "ContactDamping"):
-            P = max(len(x.coefficients) for x in laws)
-            c = np.zeros((len(laws), P))
-            for r, x in enumerate(laws):
-                c[r, : len(x.coefficients)] = x.coefficients
-            sign = {"bump": -1.0, "rebound": 1.0}[laws[0].side]
-            return {"c": c, "gap": np.array([x.gap for x in laws]), "sign": sign}
-        if kind == "NoDamping":
-            return {}
-        raise ValueError(f"the oracle has no law {kind}")
-
-    @staticmethod
-    def _powers(x: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """``Σ_p c[:, p−1] x^p``, powers written out."""
-        out = np.zeros_like(x)
-        for p in range(c.shape[1]):
-            out = out + c[:, p] * x ** (p + 1)
-        return out
+            X = np.array([[t[0] for t in row] for row in tabs]).transpose(1, 0, 2)
+            F = np.array([[t[1] for t in row] for row in tabs]).transpose(1, 0, 2)
+            self.table = _Table(X, F)
+        elif kind == "KneeDamper":  # low slope, knee, high slope, each of shape (R, k)
+            self.up = np.array([[x.rebound for x in row] for row in laws]).transpose(2, 1, 0)
+            self.down = np.array([[x.compression for x in row] for row in laws]).transpose(2, 1, 0)
+        elif kind in ("Stop", "ContactDamping"):
+            self.c = _coefficients(laws)
+            self.gap = np.array([[x.gap for x in row] for row in laws]).T
+            sides = [{x.side for x in row} for row in laws]
+            if any(len(s) != 1 for s in sides):
+                raise ValueError("stops of different sides for one element")
+            self.sign = np.array([{"bump": -1.0, "rebound": 1.0}[s.pop()] for s in sides])
+        elif kind != "NoDamping":
+            raise ValueError(f"the oracle has no law {kind}")
 
     def spring(self, D: np.ndarray) -> np.ndarray:
-        """``F_spring(D)`` [N], ``D`` of shape (R,)."""
-        s, kind = self.s, self.spring_kind
+        """``F_spring(D)`` [N], ``D`` of shape (R, k)."""
+        kind = self.kind
         if kind == "PolynomialSpring":
-            return self._powers(D, s["c"])
+            return _powers(D, self.c)
         if kind == "TableSpring":
-            return _interpolate(D, s["X"], s["F"])
+            return self.table.value(D)
         if kind == "Stop":
-            engaged = np.maximum(s["sign"] * D - s["gap"], 0.0)
-            return s["sign"] * self._powers(engaged, s["c"])
+            engaged = np.maximum(self.sign * D - self.gap, 0.0)
+            return self.sign * _powers(engaged, self.c)
         raise AssertionError(kind)
 
     def potential(self, D: np.ndarray) -> np.ndarray:
         """``∫₀^D F_spring`` [J]."""
-        s, kind = self.s, self.spring_kind
-        if kind == "PolynomialSpring":
-            out = np.zeros_like(D)
-            for p in range(s["c"].shape[1]):
-                out = out + s["c"][:, p] * D ** (p + 2) / (p + 2)
-            return out
+        kind = self.kind
         if kind == "TableSpring":
-            return _integral(D, s["X"], s["F"], s["origin"])
-        if kind == "Stop":
-            engaged = np.maximum(s["sign"] * D - s["gap"], 0.0)
-            out = np.zeros_like(D)
-            for p in range(s["c"].shape[1]):
-                out = out + s["c"][:, p] * engaged ** (p + 2) / (p + 2)
-            return out
-        raise AssertionError(kind)
+            return self.table.integral(D)
+        if kind == "PolynomialSpring":
+            x = D
+        elif kind == "Stop":
+            x = np.maximum(self.sign * D - self.gap, 0.0)
+        else:
+            raise AssertionError(kind)
+        out = np.zeros_like(D)
+        for p in range(self.c.shape[-1]):
+            out = out + self.c[..., p] * x ** (p + 2) / (p + 2)
+        return out
 
     def damper(self, V: np.ndarray, D: np.ndarray) -> np.ndarray:
         """``F_damper(Ḋ, D)`` [N]."""
-        d, kind = self.d, self.damper_kind
+        kind = self.kind
         if kind == "PolynomialDamper":
             out = np.zeros_like(V)
             a = np.abs(V)
-            for p in range(d["c"].shape[1]):
-                out = out + d["c"][:, p] * V * a**p
+            for p in range(self.c.shape[-1]):
+                out = out + self.c[..., p] * V * a**p
             return out
         if kind == "TableDamper":
-            return _interpolate(V, d["X"], d["F"])
+            return self.table.value(V)
         if kind == "KneeDamper":
-            (lo_u, kn_u, hi_u), (lo_d, kn_d, hi_d) = d["up"].T, d["down"].T
+            (lo_u, kn_u, hi_u), (lo_d, kn_d, hi_d) = self.up, self.down
             up = np.where(V <= kn_u, lo_u * V, lo_u * kn_u + hi_u * (V - kn_u))
             s = -V  # compression speed
             down = -np.where(s <= kn_d, lo_d * s, lo_d * kn_d + hi_d * (s - kn_d))
             return np.where(V >= 0, up, down)
         if kind == "ContactDamping":
-            engaged = np.maximum(d["sign"] * D - d["gap"], 0.0)
-            return V * self._powers(engaged, d["c"])
+            engaged = np.maximum(self.sign * D - self.gap, 0.0)
+            return V * _powers(engaged, self.c)
         if kind == "NoDamping":
             return np.zeros_like(V)
         raise AssertionError(kind)
+
+
+def law_groups(laws: Sequence[Sequence[Any]]) -> list[ElementLaws]:
+    """The elements' laws (per element, one per run) in groups of one kind — and one table
+    length and origin — each evaluated at once (:class:`ElementLaws`)."""
+
+    def key(row: Sequence[Any]) -> tuple:
+        kind = _kind(row)
+        if kind == "TableSpring":
+            return kind, len(row[0].deflections), sum(1 for a in row[0].deflections if a < 0)
+        if kind == "TableDamper":
+            return kind, len(row[0].rebound_velocity), len(row[0].compression_velocity)
+        return (kind,)
+
+    groups: dict[tuple, list[int]] = {}
+    for e, row in enumerate(laws):
+        groups.setdefault(key(row), []).append(e)
+    return [ElementLaws(idx, [laws[e] for e in idx]) for idx in groups.values()]
 
 
 def direct_sum(series: Any, t: np.ndarray, delay: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
@@ -332,24 +378,29 @@ def integrate(
     Bm = np.stack([a[1] for a in arrays])  # (R, m, n)
     G = np.stack([a[2] for a in arrays])  # (R, nf, n)
     R, m, n = Bm.shape
-    laws = [
-        ElementLaws(
-            [v.elements[e].spring for v in vehicles], [v.elements[e].damper for v in vehicles]
-        )
-        for e in range(m)
-    ]
+    springs = law_groups([[v.elements[e].spring for v in vehicles] for e in range(m)])
+    dampers = law_groups([[v.elements[e].damper for v in vehicles] for e in range(m)])
     roads0 = arrays[0][3]
     nr, nf = len(roads0), G.shape[1]
     road_idx = np.array(roads0, dtype=int)
 
+    def each(groups, method, *args):
+        """A law of every element, its group at a time: an (R, m) array."""
+        if len(groups) == 1:  # one group of every element in order
+            return getattr(groups[0], method)(*args)
+        out = np.empty_like(args[0])
+        for g in groups:
+            out[:, g.idx] = getattr(g, method)(*(a[:, g.idx] for a in args))
+        return out
+
     def spring_force(D):
-        return np.stack([laws[e].spring(D[:, e]) for e in range(m)], axis=1)
+        return each(springs, "spring", D)
 
     def damper_force(V, D):
-        return np.stack([laws[e].damper(V[:, e], D[:, e]) for e in range(m)], axis=1)
+        return each(dampers, "damper", V, D)
 
     def spring_potential(D):
-        return np.stack([laws[e].potential(D[:, e]) for e in range(m)], axis=1)
+        return each(springs, "potential", D)
 
     h = dt / substeps
     n_int = steps * substeps
@@ -357,9 +408,12 @@ def integrate(
     U, Ud = _signals(roads, t_half, nr)  # (R, 2 n_int + 1, nr)
     Fin, _ = _signals(forces, t_half, nf)
 
+    Bt = Bm.transpose(0, 2, 1)  # (R, n, m)
+    Gt = G.transpose(0, 2, 1)  # (R, n, nf)
+
     def deformation(q, v, j):
-        D = np.einsum("ren,rn->re", Bm, q)
-        V = np.einsum("ren,rn->re", Bm, v)
+        D = (Bm @ q[:, :, None])[:, :, 0]
+        V = (Bm @ v[:, :, None])[:, :, 0]
         D[:, road_idx] -= U[:, j]
         V[:, road_idx] -= Ud[:, j]
         return D, V
@@ -369,10 +423,11 @@ def integrate(
         D, V = deformation(q, v, j)
         fd = damper_force(V, D)
         F = spring_force(D) + fd
-        gen = -np.einsum("ren,re->rn", Bm, F) + np.einsum("rjn,rj->rn", G, Fin[:, j])
+        f_in = Fin[:, j]
+        gen = -(Bt @ F[:, :, None])[:, :, 0] + (Gt @ f_in[:, :, None])[:, :, 0]
         acc = gen / M
-        w_road = -np.sum(F[:, road_idx] * Ud[:, j], axis=1)
-        w_force = np.sum(Fin[:, j] * np.einsum("rjn,rn->rj", G, v), axis=1)
+        w_road = -(F[:, road_idx] * Ud[:, j]).sum(axis=1)
+        w_force = (f_in * (G @ v[:, :, None])[:, :, 0]).sum(axis=1)
         return np.concatenate([v, acc, (w_road + w_force)[:, None], fd * V], axis=1)
 
     def power(y, j):
