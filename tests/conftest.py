@@ -35,18 +35,27 @@ SHARED_FIXTURES = frozenset({"paper_run", "full_car_run"})
 SHARED_GROUP = "paper-and-full-car"
 
 #: The groups that take the longest (minutes on two cores: kernels compiled for their own
-#: topologies, the oracle on long records, whole commands, a browser, a server), longest
-#: first. xdist hands out the groups in collection order (``--no-loadscope-reorder``): these
-#: start first, so that none of them is left to run alone at the end while the other worker
-#: is idle. Only the order changes; every test runs as before.
+#: topologies, the oracle on long records, whole commands, a browser, a server, a cluster),
+#: longest first. xdist hands out the groups in collection order (``--no-loadscope-reorder``):
+#: these start first, so that none of them is left to run alone at the end while the other
+#: worker is idle (the drive unit's and the design study's groups each compile a kernel of
+#: their own: started last, they were the suite's tail). The paper-and-full-car group and the
+#: hardware file start together; the what-if page's file, which reuses the full car's kernel
+#: compiled by the first, comes after them. Only the order changes; every test runs as before.
 LONG_GROUPS = (
     "tests/test_hardware.py",
     SHARED_GROUP,
     "tests/test_serve.py",
     "tests/test_core.py",
     "tests/test_walkthrough.py",
-    "tests/test_hostile_commands.py",
     "tests/test_drive.py",
+    "tests/test_hostile_commands.py",
+    "tests/test_drive_unit.py",
+    "tests/test_batch.py",
+    "tests/test_cluster.py",
+    "tests/test_design.py",
+    "tests/test_drive_quasi_steady.py",
+    "tests/test_executor.py",
 )
 
 
