@@ -154,3 +154,19 @@ def test_check_imports_no_plotting_no_datasets_no_kernel_compiler():
     )
     assert r.returncode == 0, r.stderr
     assert "HEAVY []" in r.stdout
+
+
+def test_the_overview_takes_the_pre_checks_operating_point_as_its_own():
+    """``check`` linearises once: the pre-check's equivalent vehicle gives the same modes at
+    the operating point as the overview's own linearisation (a car with table dampers and
+    stops, whose operating point differs from rest)."""
+    from ridetherm.solve.stability import precheck
+
+    s = load_scenario(HERE.parent / "scenarios" / "realistic-full-ev.toml")
+    case, solver = build(s)
+    shared = vehicle_overview(s, case, operating=precheck(case, solver).equivalent)
+    own = vehicle_overview(s, case)
+    assert shared == own
+    rest = [m.zeta for m in own.modes if m.state == "at rest"]
+    op = [m.zeta for m in own.modes if m.state == "operating point"]
+    assert not np.allclose(op, rest, rtol=1e-3)  # the linearisation did change the modes

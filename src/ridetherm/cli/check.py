@@ -40,7 +40,7 @@ def check_cmd(scenario: ScenarioArg) -> None:
     case, solver = build(s)
     rep = precheck(case, solver)
     note = step_note(s, case)
-    ov = vehicle_overview(s, case)
+    ov = vehicle_overview(s, case, operating=rep.equivalent)  # linearised once
     out.print(
         Text.assemble(
             styled("valid: ", "green"),

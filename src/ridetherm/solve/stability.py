@@ -627,6 +627,10 @@ class PrecheckReport:
     warnings : tuple of str
     ok : bool
         ``True`` if the step is within the stability limit (``False`` only with ``unsafe``).
+    equivalent : LinearVehicle or None
+        The vehicle statistically linearised under the run's own road and powertrain
+        (:attr:`ResponseBounds.equivalent`, :func:`equivalent_vehicle` with its defaults):
+        the modes at the operating point, without a second linearisation.
     """
 
     eigenvalues_rest: np.ndarray
@@ -645,6 +649,7 @@ class PrecheckReport:
     samples_per_period_internal: float
     warnings: tuple[str, ...]
     ok: bool
+    equivalent: LinearVehicle | None = None
 
 
 def _ms(x: float) -> str:
@@ -787,4 +792,5 @@ def precheck(case: Case, solver: Solver, *, unsafe: bool = False) -> PrecheckRep
         samples_per_period_internal=spp_int,
         warnings=tuple(warnings),
         ok=ok,
+        equivalent=bounds.equivalent,
     )

@@ -7,7 +7,9 @@ no time integration: the masses as the scenario gives them, the static loads of
 :func:`ridetherm.model.statics.static_loads` (``K q_s = −g M_heave``), the modes of
 :func:`ridetherm.model.modal.modes` on the tangent vehicle at rest and on the statistically
 linearised one under the scenario's own road and powertrain
-(:func:`ridetherm.solve.stability.equivalent_vehicle`, Caughey 1963). It costs milliseconds.
+(:func:`ridetherm.solve.stability.equivalent_vehicle`, Caughey 1963). The linearisation is its
+only iteration; the stability pre-check makes the same one, and passes it on
+(``operating=``, as ``ridetherm check`` does) so that it is made once.
 
 >>> from ridetherm.io.scenario import paper_scenario
 >>> from ridetherm.studies.build import build
@@ -24,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..io.scenario import Scenario
-from ..model.linear import linear_vehicle
+from ..model.linear import LinearVehicle, linear_vehicle
 from ..model.modal import Modes, modes
 from ..model.statics import static_loads
 from ..solve.engine import Case
@@ -141,7 +143,9 @@ def _lengths(s: Scenario) -> list[tuple[str, float, str]]:
     return out
 
 
-def vehicle_overview(s: Scenario, case: Case, *, max_iter: int = 500) -> VehicleOverview:
+def vehicle_overview(
+    s: Scenario, case: Case, *, max_iter: int = 500, operating: LinearVehicle | None = None
+) -> VehicleOverview:
     """The vehicle of a scenario at a glance: masses, geometry, static loads, modes.
 
     Parameters
@@ -154,6 +158,10 @@ def vehicle_overview(s: Scenario, case: Case, *, max_iter: int = 500) -> Vehicle
     max_iter : int
         Iteration limit of the statistical linearisation. Default 500 (that of
         :func:`ridetherm.model.equivalent.equivalent_linear`).
+    operating : LinearVehicle, optional
+        The vehicle already linearised at the operating point, e.g. by the stability
+        pre-check (:attr:`ridetherm.solve.stability.PrecheckReport.equivalent`, the same
+        linearisation with ``max_iter = 500``): used as it is instead of linearising again.
 
     Returns
     -------
@@ -200,7 +208,7 @@ def vehicle_overview(s: Scenario, case: Case, *, max_iter: int = 500) -> Vehicle
     if len(tyres) > 1 and np.any(behind > 0):
         geometry.append(("wheelbase (derived)", float(behind.max()), "m"))
     rest = linear_vehicle(v)
-    op = equivalent_vehicle(case, rest, max_iter=max_iter)
+    op = equivalent_vehicle(case, rest, max_iter=max_iter) if operating is None else operating
     rows = _rows("at rest", modes(rest)) + _rows("operating point", modes(op))
     return VehicleOverview(
         name=s.name,
