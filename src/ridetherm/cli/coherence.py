@@ -17,6 +17,7 @@ from .common import (
     ScenarioArg,
     UnsafeOpt,
     claim_out,
+    figure_workers,
     out,
     sizes,
     styled,
@@ -68,6 +69,6 @@ def coherence_cmd(
         if plots:
             from ..present.figures import study_figures
 
-            for f in study_figures(study, results, time_histories=False):
+            for f in study_figures(study, results, time_histories=False, workers=figure_workers()):
                 dest.write(f.filename, f.png)
         out.print(Text.assemble("Results written to ", styled(str(dest.path), "bold")))

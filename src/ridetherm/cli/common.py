@@ -53,6 +53,7 @@ __all__ = [
     "command_line",
     "err",
     "failed_exit",
+    "figure_workers",
     "fmt",
     "out",
     "pct",
@@ -584,6 +585,14 @@ def progress_bar(total: int, label: str, *, threshold: int):
         prog.update(task, completed=done, total=total_)
 
     return cb, prog.stop
+
+
+def figure_workers() -> int:
+    """Processes that draw a command's figures at once: as many as the kernel's threads
+    (``$RIDETHERM_THREADS``, else the CPUs this process may use; 1 draws them one by one)."""
+    from ..solve.threads import threads
+
+    return threads()
 
 
 def png(fig: Any) -> bytes:

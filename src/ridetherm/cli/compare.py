@@ -24,6 +24,7 @@ from .common import (
     UnsafeOpt,
     claim_out,
     command_line,
+    figure_workers,
     fmt,
     out,
     progress_bar,
@@ -206,7 +207,7 @@ def write_study(
     if not (plots or report):
         return
     data = read_report_data(raw)
-    figs = report_figures(data)
+    figs = report_figures(data, workers=figure_workers())
     if plots:
         for f in figs:
             dest.write(f.filename, f.png)

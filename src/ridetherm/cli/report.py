@@ -17,6 +17,7 @@ from .common import (
     UnsafeOpt,
     argv,
     command_line,
+    figure_workers,
     out,
     progress_bar,
     styled,
@@ -66,6 +67,7 @@ def report_cmd(
         build_report,
         claim_report,
         load_folder,
+        report_figures,
         report_path,
     )
 
@@ -89,6 +91,7 @@ def report_cmd(
             data,
             command=command_line(),
             checks=cv,
+            figures=report_figures(data, workers=figure_workers()),
             skipped_checks="The extended convergence checks were not run (--no-checks).",
         )
         dest.write(REPORT_NAME, text)

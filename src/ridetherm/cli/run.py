@@ -17,6 +17,7 @@ from .common import (
     ScenarioArg,
     UnsafeOpt,
     claim_out,
+    figure_workers,
     fmt,
     out,
     pct,
@@ -199,7 +200,7 @@ def run(
         if plots:
             from ..present.figures import study_figures
 
-            for f in study_figures(study, None):
+            for f in study_figures(study, None, workers=figure_workers()):
                 dest.write(f.filename, f.png)
         if adaptive > 0:
             fixed, ad = adaptive_check(study.cases[0], study.solver, duration=adaptive)
