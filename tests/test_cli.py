@@ -164,6 +164,21 @@ def test_figures_drawn_on_several_processes_come_back_in_order():
     assert render_all(draws, workers=3) == one
 
 
+def test_work_done_in_the_background_gives_its_value_and_its_error(monkeypatch):
+    """What a command computes on a second CPU meanwhile (the road summary of `run`) comes
+    back as computed here, and its error is raised where the value is asked for."""
+    from ridetherm.cli.common import in_background
+    from ridetherm.studies.roads import road_summary
+
+    monkeypatch.setenv("RIDETHERM_THREADS", "2")  # a worker, whatever the machine's CPUs
+    s = load_scenario(SCENARIOS / "realistic-full-ev.toml")
+    solver = build(s)[1]
+    with in_background(road_summary, s, solver) as value:
+        assert value() == road_summary(s, solver)
+    with in_background(int, "not a number") as value, pytest.raises(ValueError):
+        value()
+
+
 def test_paper_inputs_name_every_value_and_its_source(paper_run):
     rows = read_csv(paper_run.folder / "inputs.csv")
     assert tuple(rows[0]) == ("scenario", "field", "value", "unit", "source")
