@@ -132,53 +132,6 @@ def test_paper_writes_its_files_and_a_complete_manifest(paper_run):
         assert rec["bytes"] == len(data) and rec["sha256"] == hashlib.sha256(data).hexdigest()
 
 
-def test_the_paper_figures_drawn_at_once_are_those_drawn_one_by_one(paper_run):
-    """The command draws its figures on several processes (one per usable CPU): the PNGs it
-    wrote are, byte for byte and in the report's order, those one process draws."""
-    from ridetherm.present.report import read_report_data
-    from ridetherm.present.report.figures import report_figures
-
-    data = read_report_data((paper_run.folder / "results.nc").read_bytes())
-    figs = report_figures(data, workers=1)
-    assert len(figs) == 13
-    for f in figs:
-        assert (paper_run.folder / f.filename).read_bytes() == f.png, f.filename
-
-
-def _line_figure(slope: float):
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(3.0, 2.0))
-    fig.add_subplot().plot([0.0, 1.0], [0.0, slope], label=f"slope {slope:g}")
-    return fig
-
-
-def test_figures_drawn_on_several_processes_come_back_in_order():
-    from functools import partial
-
-    from ridetherm.present.figures import render_all
-
-    draws = [partial(_line_figure, k) for k in (1.0, -2.0, 3.0, 0.5)]
-    one = render_all(draws, workers=1)
-    assert len(set(one)) == 4  # four different figures
-    assert render_all(draws, workers=3) == one
-
-
-def test_work_done_in_the_background_gives_its_value_and_its_error(monkeypatch):
-    """What a command computes on a second CPU meanwhile (the road summary of `run`) comes
-    back as computed here, and its error is raised where the value is asked for."""
-    from ridetherm.cli.common import in_background
-    from ridetherm.studies.roads import road_summary
-
-    monkeypatch.setenv("RIDETHERM_THREADS", "2")  # a worker, whatever the machine's CPUs
-    s = load_scenario(SCENARIOS / "realistic-full-ev.toml")
-    solver = build(s)[1]
-    with in_background(road_summary, s, solver) as value:
-        assert value() == road_summary(s, solver)
-    with in_background(int, "not a number") as value, pytest.raises(ValueError):
-        value()
-
-
 def test_paper_inputs_name_every_value_and_its_source(paper_run):
     rows = read_csv(paper_run.folder / "inputs.csv")
     assert tuple(rows[0]) == ("scenario", "field", "value", "unit", "source")

@@ -17,7 +17,6 @@ from .common import (
     ScenarioArg,
     UnsafeOpt,
     claim_out,
-    figure_workers,
     out,
     sizes,
     styled,
@@ -69,6 +68,6 @@ def coherence_cmd(
         if plots:
             from ..present.figures import study_figures
 
-            for f in study_figures(study, results, time_histories=False, workers=figure_workers()):
+            for f in study_figures(study, results, time_histories=False):
                 dest.write(f.filename, f.png)
         out.print(Text.assemble("Results written to ", styled(str(dest.path), "bold")))

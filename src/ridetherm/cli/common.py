@@ -53,9 +53,7 @@ __all__ = [
     "command_line",
     "err",
     "failed_exit",
-    "figure_workers",
     "fmt",
-    "in_background",
     "out",
     "pct",
     "png",
@@ -586,57 +584,6 @@ def progress_bar(total: int, label: str, *, threshold: int):
         prog.update(task, completed=done, total=total_)
 
     return cb, prog.stop
-
-
-def figure_workers() -> int:
-    """Processes that draw a command's figures at once: as many as the kernel's threads
-    (``$RIDETHERM_THREADS``, else the CPUs this process may use; 1 draws them one by one)."""
-    from ..solve.threads import threads
-
-    return threads()
-
-
-def _quiet_worker() -> None:
-    # an interrupt stops the command in the parent, which waits for the worker's one task
-    import signal
-
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, signal.SIG_IGN)
-
-
-@contextlib.contextmanager
-def in_background(fn: Callable[..., T], *args: Any) -> Iterator[Callable[[], T]]:
-    """``fn(*args)`` computed in a forked process while the command goes on, on a second CPU.
-
-    Yields a function that returns the value (or raises the error) of ``fn(*args)``. Only
-    where the command may use more than one CPU (:func:`figure_workers`) and the system can
-    fork; else, and if the worker dies (killed, out of memory), ``fn(*args)`` is computed
-    here when its value is asked for. For work that needs imports the command has not made
-    yet (SciPy's signal package, a second to import): the worker makes them meanwhile. The
-    value and the arguments are pickled; ``fn`` must be a module's function.
-    """
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-    from concurrent.futures.process import BrokenProcessPool
-
-    if figure_workers() < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        yield lambda: fn(*args)
-        return
-    pool = ProcessPoolExecutor(
-        1, mp_context=multiprocessing.get_context("fork"), initializer=_quiet_worker
-    )
-    try:
-        future = pool.submit(fn, *args)
-
-        def value() -> T:
-            try:
-                return future.result()
-            except BrokenProcessPool:
-                return fn(*args)
-
-        yield value
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def png(fig: Any) -> bytes:

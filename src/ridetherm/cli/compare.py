@@ -24,7 +24,6 @@ from .common import (
     UnsafeOpt,
     claim_out,
     command_line,
-    figure_workers,
     fmt,
     out,
     progress_bar,
@@ -207,7 +206,7 @@ def write_study(
     if not (plots or report):
         return
     data = read_report_data(raw)
-    figs = report_figures(data, workers=figure_workers())
+    figs = report_figures(data)
     if plots:
         for f in figs:
             dest.write(f.filename, f.png)

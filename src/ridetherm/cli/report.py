@@ -17,7 +17,6 @@ from .common import (
     UnsafeOpt,
     argv,
     command_line,
-    figure_workers,
     out,
     progress_bar,
     styled,
@@ -67,7 +66,6 @@ def report_cmd(
         build_report,
         claim_report,
         load_folder,
-        report_figures,
         report_path,
     )
 
@@ -91,7 +89,6 @@ def report_cmd(
             data,
             command=command_line(),
             checks=cv,
-            figures=report_figures(data, workers=figure_workers()),
             skipped_checks="The extended convergence checks were not run (--no-checks).",
         )
         dest.write(REPORT_NAME, text)

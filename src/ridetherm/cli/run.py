@@ -17,9 +17,7 @@ from .common import (
     ScenarioArg,
     UnsafeOpt,
     claim_out,
-    figure_workers,
     fmt,
-    in_background,
     out,
     pct,
     progress_bar,
@@ -82,9 +80,7 @@ def run(
     from ..io.scenario import load_scenario
     from ..solve.engine import ratio
     from ..solve.resources import check_needs, history_needs
-    from ..studies.build import build
     from ..studies.compare import kind_totals
-    from ..studies.roads import ROAD_COLUMNS, describe, road_summary
     from ..studies.run import adaptive_check, run_scenarios, step_check
 
     s = load_scenario(scenario)
@@ -109,12 +105,7 @@ def run(
             f"<= the record length {s.solver.steps * s.solver.dt:g} s",
             "cross-check a part of the record",
         )
-    with (
-        claim_out(folder, "run", overwrite=overwrite, overwrite_any=overwrite_any) as dest,
-        # the road's IRI and track coherence (SciPy's Welch estimate) meanwhile, on the
-        # solver grid the run takes (build's, as run_scenarios)
-        in_background(road_summary, s, build(s)[1]) as road_of_run,
-    ):
+    with claim_out(folder, "run", overwrite=overwrite, overwrite_any=overwrite_any) as dest:
         cb, stop = progress_bar(
             s.solver.steps * s.solver.substeps, "integrating", threshold=2_000_000
         )
@@ -169,7 +160,9 @@ def run(
             )
         reviews = reviews_of(study)  # printed here, saved in results.nc
         print_review(study, reviews)
-        road = road_of_run()
+        from ..studies.roads import ROAD_COLUMNS, describe, road_summary
+
+        road = road_summary(s, study.solver)
         dest.write_csv("road.csv", road.rows(), ROAD_COLUMNS)
         out.print(styled(describe(road), "dim"))
         if s.road.events:
@@ -206,7 +199,7 @@ def run(
         if plots:
             from ..present.figures import study_figures
 
-            for f in study_figures(study, None, workers=figure_workers()):
+            for f in study_figures(study, None):
                 dest.write(f.filename, f.png)
         if adaptive > 0:
             fixed, ad = adaptive_check(study.cases[0], study.solver, duration=adaptive)

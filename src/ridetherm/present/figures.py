@@ -10,13 +10,8 @@ no title of their own.
 from __future__ import annotations
 
 import io
-import itertools
-import multiprocessing
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from concurrent.futures.process import BrokenProcessPool
+from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import partial
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -42,7 +37,6 @@ __all__ = [
     "excited_band",
     "is_paper_study",
     "render",
-    "render_all",
     "study_figures",
 ]
 
@@ -107,68 +101,6 @@ def render(fig: Figure, dpi: int = 100) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
-
-
-#: The figures :func:`render_all` is drawing, by call: what its forked workers find here.
-_DRAWING: dict[int, Sequence[Callable[[], Figure]]] = {}
-_CALLS = itertools.count()
-
-
-def _draw_and_render(call: int, i: int, dpi: int) -> bytes:
-    return render(_DRAWING[call][i](), dpi)
-
-
-def _worker_start() -> None:
-    # an interrupt stops the command in the parent, which cancels the figures not begun and
-    # waits for those being drawn; the workers finish theirs quietly and are shut down
-    import signal
-
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, signal.SIG_IGN)
-
-
-def render_all(
-    draws: Sequence[Callable[[], Figure]], dpi: int = 100, workers: int = 1
-) -> list[bytes]:
-    """Draw and render figures, on up to ``workers`` processes at once.
-
-    Each figure is drawn and rendered whole in one process, so the PNGs are those one process
-    gives, in the order of ``draws``. The workers are forked from this process (they find the
-    figures' data in its memory, nothing is pickled but the PNGs); where the system cannot
-    fork, or for fewer than two figures, they are drawn here, one after the other. A worker
-    that dies (killed, out of memory) leaves its figures to this process.
-
-    Parameters
-    ----------
-    draws : sequence of callables
-        Each returns one figure.
-    dpi : int
-        Resolution [dots per inch].
-    workers : int
-        Processes that draw at once; 1 draws every figure in this process.
-    """
-    n = min(workers, len(draws))
-    if n >= 2 and "fork" in multiprocessing.get_all_start_methods():
-        call = next(_CALLS)
-        _DRAWING[call] = draws
-        pool = ProcessPoolExecutor(
-            n, mp_context=multiprocessing.get_context("fork"), initializer=_worker_start
-        )
-        try:
-            return list(
-                pool.map(
-                    _draw_and_render,
-                    itertools.repeat(call),
-                    range(len(draws)),
-                    itertools.repeat(dpi),
-                )
-            )
-        except BrokenProcessPool:
-            pass  # drawn here below
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)  # Ctrl-C: no figure drawn after
-            del _DRAWING[call]
-    return [render(draw(), dpi) for draw in draws]
 
 
 def excited_band(case: Case) -> tuple[float, float] | None:
@@ -260,59 +192,6 @@ def _significance(res: CoherenceResult, level: float) -> str:
     )
 
 
-def _comparison_figure(comparison) -> Figure:
-    fig = Figure(figsize=(9.0, 5.6), layout="constrained")
-    axes = fig.subplots(2, 1)
-    for ax, q in zip(axes, ("rms", "mean"), strict=True):
-        plot_comparison(
-            comparison.names, comparison.groups, getattr(comparison, q), quantity=q, ax=ax
-        )
-    return fig
-
-
-def _input_coherence_figure(
-    runs: Sequence[tuple[CoherenceResult, str]], band: tuple[float, float]
-) -> Figure:
-    fig = None
-    for j, (res, name) in enumerate(runs):
-        fig = plot_ordinary_coherence(
-            res, ax=None if fig is None else fig.axes[0], label=name, band=band, color=f"C{j}"
-        )
-    assert fig is not None
-    return fig
-
-
-def _multiple_figure(
-    res: CoherenceResult, groups: list[tuple[str, list[int]]], band: tuple[float, float]
-) -> Figure:
-    if len(res.output_names) <= 4:
-        return plot_multiple_coherence(res, band=band)
-    fig = Figure(figsize=(9.0, 2.6 * len(groups)), layout="constrained")
-    axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
-    inputs = ", ".join(res.input_names)
-    for ax, (kind, members) in zip(axes, groups, strict=True):
-        plot_multiple_coherence(
-            res,
-            ax=ax,
-            outputs=[res.output_names[i] for i in members],
-            band=band,
-            ylabel=f"{kind}: γ²(y : {inputs})",
-        )
-        if ax is not axes[-1]:
-            ax.set_xlabel("")
-    return fig
-
-
-@dataclass(frozen=True)
-class _Pending:
-    """A figure of :func:`study_figures` before it is drawn."""
-
-    id: str
-    filename: str
-    caption: str
-    draw: Callable[[], Figure]
-
-
 def study_figures(
     study: Study,
     coherence: Sequence[CoherenceResult] | None = None,
@@ -320,7 +199,6 @@ def study_figures(
     comparison=None,
     dpi: int = 100,
     time_histories: bool = True,
-    workers: int = 1,
 ) -> list[StudyFigure]:
     """Render the figures of a study.
 
@@ -337,9 +215,6 @@ def study_figures(
         Resolution of the PNGs [dots per inch]; 100 makes a figure 900 pixels wide.
     time_histories : bool
         Include the power time histories (paper Fig. 3 and one figure per run).
-    workers : int
-        Processes that draw figures at once (:func:`render_all`; the same PNGs whatever the
-        number). Default 1: all in this process.
 
     Returns
     -------
@@ -349,25 +224,17 @@ def study_figures(
         inputs), Figs. 6–11 (partial coherence of each input with each element's power; a
         full car's elements of one kind share a figure) and the multiple coherence per run.
     """
-    jobs = _study_jobs(study, coherence, comparison, time_histories)
-    pngs = render_all([j.draw for j in jobs], dpi, workers)
-    return [
-        StudyFigure(j.id, j.filename, j.caption, png) for j, png in zip(jobs, pngs, strict=True)
-    ]
-
-
-def _study_jobs(
-    study: Study,
-    coherence: Sequence[CoherenceResult] | None,
-    comparison,
-    time_histories: bool,
-) -> list[_Pending]:
-    """The figures of :func:`study_figures`, each with its caption and how it is drawn."""
     names = study.names
     paper = is_paper_study(study)
     kinds = {n: s.powertrain.kind for n, s in zip(names, study.scenarios, strict=True)}
-    out: list[_Pending] = []
+    out: list[StudyFigure] = []
     if comparison is not None and len(names) > 1:
+        fig = Figure(figsize=(9.0, 5.6), layout="constrained")
+        axes = fig.subplots(2, 1)
+        for ax, q in zip(axes, ("rms", "mean"), strict=True):
+            plot_comparison(
+                comparison.names, comparison.groups, getattr(comparison, q), quantity=q, ax=ax
+            )
         what = (
             "element"
             if comparison.basis == "element"
@@ -385,9 +252,7 @@ def _study_jobs(
                 + "; ".join(f"{n}: {_road_text(r)}" for n, r in roads.items())
                 + "."
             )
-        out.append(
-            _Pending("comparison", "comparison.png", cap, partial(_comparison_figure, comparison))
-        )
+        out.append(StudyFigure("comparison", "comparison.png", cap, render(fig, dpi)))
     if time_histories and all(r.power is not None for r in study.results):
         for lab, r, c in zip(names, study.results, study.cases, strict=True):
             ks = c.vehicle.element_kinds
@@ -404,17 +269,15 @@ def _study_jobs(
                     f"Fig. 3 — thermal power in the powertrain mount, {lab}: {how}; "
                     "the axis starts at zero."
                 )
-                draw = partial(
-                    plot_power_overview, r, ks, elements=[r.element_names.index("mount")]
-                )
-                out.append(_Pending("fig3", "fig3_em_mount_power.png", cap, draw))
+                fig = plot_power_overview(r, ks, elements=[r.element_names.index("mount")])
+                out.append(StudyFigure("fig3", "fig3_em_mount_power.png", cap, render(fig, dpi)))
             cap = (
                 f"Dissipated power of every element of {lab}, one row per element kind: "
                 f"{how}. The legend gives each element's RMS over the record; axes start "
                 "at zero."
             )
-            draw = partial(plot_power_overview, r, ks)
-            out.append(_Pending(f"power-{lab}", f"power_{lab}.png", cap, draw))
+            fig = plot_power_overview(r, ks)
+            out.append(StudyFigure(f"power-{lab}", f"power_{lab}.png", cap, render(fig, dpi)))
     if not coherence:
         return out
     bands = [coherence_band(c, res) for c, res in zip(study.cases, coherence, strict=True)]
@@ -422,7 +285,18 @@ def _study_jobs(
     if two:
         lo = min(bands[b][0] for b in two)
         hi = max(bands[b][1] for b in two)
-        counts = [(names[b], coherence[b].mask_ordinary_inputs[:, 0, 1]) for b in two]
+        fig = None
+        counts = []
+        for j, b in enumerate(two):
+            res = coherence[b]
+            fig = plot_ordinary_coherence(
+                res,
+                ax=None if fig is None else fig.axes[0],
+                label=names[b],
+                band=(lo, hi),
+                color=f"C{j}",
+            )
+            counts.append((names[b], res.mask_ordinary_inputs[:, 0, 1]))
         res0 = coherence[two[0]]
         cap = _cap(
             f"{'Fig. 5 — ' if paper else ''}ordinary coherence of the inputs "
@@ -436,8 +310,7 @@ def _study_jobs(
             + _band_text(study.cases[two[0]], (lo, hi))
         )
         name = "fig5_input_coherence.png" if paper else "input_coherence.png"
-        draw = partial(_input_coherence_figure, [(coherence[b], names[b]) for b in two], (lo, hi))
-        out.append(_Pending("fig5", name, cap, draw))
+        out.append(StudyFigure("fig5", name, cap, render(fig, dpi)))
     for b, (res, lab, case) in enumerate(zip(coherence, names, study.cases, strict=True)):
         band = bands[b]
         el_kinds = case.vehicle.element_kinds
@@ -450,7 +323,7 @@ def _study_jobs(
             if len(members) == 1:
                 el = outs[0]
                 num = PAPER_FIGS.get((el, kinds[lab])) if paper else None
-                draw = partial(plot_partial_coherence, res, el, band=band)
+                fig = plot_partial_coherence(res, el, band=band)
                 what = f"partial coherence of each input with the power of {el}, {lab}"
                 fname = (
                     f"fig{num}_partial_{el}_{kinds[lab]}.png" if num else f"partial_{el}_{lab}.png"
@@ -458,7 +331,7 @@ def _study_jobs(
                 fid = f"fig-{el}-{lab}"
             else:
                 num = None
-                draw = partial(plot_partial_coherence_group, res, outs, band=band)
+                fig = plot_partial_coherence_group(res, outs, band=band)
                 what = (
                     f"partial coherence of each input with the power of the {len(outs)} "
                     f"{kind} elements of {lab} (one panel per input)"
@@ -473,8 +346,24 @@ def _study_jobs(
                 + " "
                 + _band_text(case, band)
             )
-            out.append(_Pending(fid, fname, cap, draw))
+            out.append(StudyFigure(fid, fname, cap, render(fig, dpi)))
         groups = kind_groups(el_kinds)
+        if len(res.output_names) > 4:
+            fig = Figure(figsize=(9.0, 2.6 * len(groups)), layout="constrained")
+            axes = fig.subplots(len(groups), 1, sharex=True, squeeze=False)[:, 0]
+            inputs = ", ".join(res.input_names)
+            for ax, (kind, members) in zip(axes, groups, strict=True):
+                plot_multiple_coherence(
+                    res,
+                    ax=ax,
+                    outputs=[res.output_names[i] for i in members],
+                    band=band,
+                    ylabel=f"{kind}: γ²(y : {inputs})",
+                )
+                if ax is not axes[-1]:
+                    ax.set_xlabel("")
+        else:
+            fig = plot_multiple_coherence(res, band=band)
         counts = [(kind, res.mask_multiple[:, members]) for kind, members in groups]
         cap = (
             f"Multiple coherence of each element's power with all inputs together, {lab}. "
@@ -484,8 +373,7 @@ def _study_jobs(
             + " "
             + _band_text(case, band)
         )
-        draw = partial(_multiple_figure, res, groups, band)
-        out.append(_Pending(f"multiple-{lab}", f"multiple_{lab}.png", cap, draw))
+        out.append(StudyFigure(f"multiple-{lab}", f"multiple_{lab}.png", cap, render(fig, dpi)))
     return out
 
 

@@ -12,7 +12,7 @@ from .load import ReportData
 __all__ = ["report_figures"]
 
 
-def report_figures(data: ReportData, *, dpi: int = 100, workers: int = 1) -> list[StudyFigure]:
+def report_figures(data: ReportData, *, dpi: int = 100) -> list[StudyFigure]:
     """The figures of a report: those of the saved study, the Monte Carlo distributions or
     the sweep's lines and maps.
 
@@ -22,9 +22,6 @@ def report_figures(data: ReportData, *, dpi: int = 100, workers: int = 1) -> lis
         What the report shows.
     dpi : int
         Resolution of the PNGs [dots per inch].
-    workers : int
-        Processes that draw a saved study's figures at once
-        (:func:`ridetherm.present.figures.render_all`). Default 1.
     """
     if data.study is not None:
         comp = comparison(data.study) if len(data.study.results) > 1 else None
@@ -34,7 +31,6 @@ def report_figures(data: ReportData, *, dpi: int = 100, workers: int = 1) -> lis
             comparison=comp,
             dpi=dpi,
             time_histories=data.histories == "stored",
-            workers=workers,
         )
     figs = []
     if data.montecarlo is not None:
