@@ -170,3 +170,18 @@ def test_the_overview_takes_the_pre_checks_operating_point_as_its_own():
     rest = [m.zeta for m in own.modes if m.state == "at rest"]
     op = [m.zeta for m in own.modes if m.state == "operating point"]
     assert not np.allclose(op, rest, rtol=1e-3)  # the linearisation did change the modes
+
+
+def test_a_unit_slip_is_said_before_the_step_it_makes_unstable(tmp_path, monkeypatch, capsys):
+    """``speed = 100`` meant as km/h runs the car at 360 km/h, where its stops make the step
+    unstable: the refusal (exit 2, the step) comes after the warning that names the slip."""
+    text = (HERE.parent / "scenarios" / "realistic-full-ev.toml").read_text(encoding="utf-8")
+    assert 'speed = "26.8 m/s"' in text
+    path = tmp_path / "slip.toml"
+    path.write_text(text.replace('speed = "26.8 m/s"', "speed = 100", 1), encoding="utf-8")
+    code, _, err = run_cli(["check", path], monkeypatch, capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert lines[-1].startswith("ridetherm: error: solver.dt")
+    slip = [i for i, x in enumerate(lines) if "road.speed = 100 m/s (360 km/h)" in x]
+    assert slip and slip[0] < len(lines) - 1 and 'speed = "100 km/h"' in lines[slip[0]]

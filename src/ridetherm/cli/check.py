@@ -30,6 +30,7 @@ def check_cmd(scenario: ScenarioArg) -> None:
     unit runs at 100 m/s). Exit code 2 and one line naming the field where a run would refuse
     the scenario; 0 otherwise, warnings included.
     """
+    from ..errors import InputError
     from ..io.scenario import load_scenario
     from ..solve.stability import precheck
     from ..studies.build import build, step_note
@@ -38,7 +39,14 @@ def check_cmd(scenario: ScenarioArg) -> None:
 
     s = load_scenario(scenario)
     case, solver = build(s)
-    rep = precheck(case, solver)
+    try:
+        rep = precheck(case, solver)
+    except InputError:
+        # a value that looks like a unit slip (a speed of 100 meant as km/h runs at 360 km/h)
+        # is often why the step is refused: said before the refusal
+        for w in input_warnings(s, case.vehicle):
+            warn(w)
+        raise
     note = step_note(s, case)
     ov = vehicle_overview(s, case, operating=rep.equivalent)  # linearised once
     out.print(
