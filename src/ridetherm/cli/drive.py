@@ -43,6 +43,9 @@ SUMMARY_COLUMNS = (
     "time_above_limit_s",
     "vibration_heat_J",
     "torque_reaction_heat_J",
+    "road_heat_J",
+    "powertrain_orders_heat_J",
+    "source_residual_J",
     "rolling_heat_J",
     "heat_to_air_J",
     "stored_J",
@@ -313,6 +316,37 @@ def _print_summary(r) -> None:
     )
 
 
+def _print_sources(r) -> None:
+    by = r.source_heat
+    if by is None:
+        return
+    rows = []
+    for j, row in enumerate(r.summary_rows()):
+        whole = row["vibration_heat_J"]
+        rows.append(
+            (
+                row["element"],
+                fmt(by[0, j] / 1e3),
+                fmt(row["torque_reaction_heat_J"] / 1e3),
+                fmt(by[1, j] / 1e3),
+                fmt(by[2, j] / 1e3),
+                fmt(whole / 1e3),
+                f"{100 * by[2, j] / whole:+.2f}" if whole > 0 else "—",
+            )
+        )
+    cols = ("element", "road", "torque", "orders", "residual", "whole", "residual [%]")
+    out.print(
+        table(
+            f"{r.scenario} over {r.cycle.name}: vibration heat by source [kJ] (road alone, "
+            "the drive unit's torque reaction quasi-static, the powertrain's orders alone; "
+            "residual: what the parts do not add up to, for nonlinear elements)",
+            cols,
+            rows,
+            right=cols[1:],
+        )
+    )
+
+
 def _print_events(r) -> None:
     if not r.events:
         return
@@ -455,7 +489,9 @@ def drive(
     the road re-evaluated at each speed), interpolated along the cycle; one thermal node per
     element integrates it, tyres with their rolling-resistance heat. Prints and writes, per
     scenario: peak and final temperature, time above the limit, heat per element and phase
-    (vibration and rolling resistance apart), the damping fade at the end (c/c_ref). Writes
+    (vibration and rolling resistance apart), each element's vibration heat by source (road,
+    torque reaction, powertrain orders, and the residual the parts leave), the damping fade
+    at the end (c/c_ref). Writes
     summary.csv, phases.csv, temperatures.csv, heatmap.csv, drive-SCENARIO.nc, the inputs,
     and the figures; with --cosim also cosim.csv and cosim-SCENARIO.nc. A road with events
     ([road] events): each is met where the cycle's distance reaches its `at`, its extra heat
@@ -556,6 +592,7 @@ def drive(
         write_inputs(dest, [s for _, s in effective])
         for r in results:
             _print_summary(r)
+            _print_sources(r)
         for r in every:
             _print_events(r)
         _print_phases(results)

@@ -30,8 +30,10 @@ from .setup import (
 __all__ = [
     "HeatMap",
     "PathMap",
+    "SourceMap",
     "build_heat_map",
     "build_path_map",
+    "build_source_map",
     "extend_heat_map",
     "map_plan",
     "map_runs",
@@ -240,6 +242,7 @@ def _map_columns(
     temperatures: np.ndarray,
     progress: Progress | None,
     execution: Execution | None = None,
+    source: str | None = None,
 ) -> tuple[np.ndarray, int]:
     """Mean heat of every element at every class × speed × temperature, from one batch.
 
@@ -249,7 +252,9 @@ def _map_columns(
 
     Each distinct operating point is run once: a speed node shared by two segments with the
     same shaft speed (the lowest road speed, in the idle part of first gear), and standstill
-    (no road, whatever the class), are not repeated.
+    (no road, whatever the class), are not repeated. ``source`` runs one source alone
+    (``"road"`` or ``"orders"``, :func:`~.setup.operating_cases`) on the same stretches of
+    road.
 
     Returns
     -------
@@ -267,11 +272,14 @@ def _map_columns(
     cases, labels = [], []
     for j, T in enumerate(temperatures):
         veh = vehicle_at(model, T if states else float(T))
-        cases += operating_cases(model, veh, v, cl, rpm=n, road_time=road_time, roads=roads)
+        cases += operating_cases(
+            model, veh, v, cl, rpm=n, road_time=road_time, roads=roads, source=source
+        )
         at = f"state {j} ({_state_label(model, T)})" if states else f"T = {T:.3g} °C"
         labels += [
             (f"class {model.classes[c]}, " if model.classes[c] else "")
             + f"v = {vv:.3g} m/s ({nn:.0f} rpm), {at}"
+            + (f", {source} alone" if source else "")
             for c, vv, nn in zip(cl, v, n, strict=True)
         ]
     if execution is None or execution.executor == "inprocess":
@@ -293,7 +301,11 @@ def _map_columns(
                 progress(done * steps, total * steps)
 
         plan = map_plan(
-            model, points, execution.chunk_runs, states=temperatures if states else None
+            model,
+            points,
+            execution.chunk_runs,
+            states=temperatures if states else None,
+            source=source,
         )
         ds = run_plan(plan, execution, runs_done)
         heat = ds["heat_W"].values
@@ -345,13 +357,19 @@ def _precheck(
 
 
 def map_plan(
-    model: DriveModel, points: np.ndarray, chunk_runs: int, *, states: np.ndarray | None = None
+    model: DriveModel,
+    points: np.ndarray,
+    chunk_runs: int,
+    *,
+    states: np.ndarray | None = None,
+    source: str | None = None,
 ) -> StudyPlan:
     """The short runs of a heat map as a study plan: one run per row ``(T [°C], class index,
     v [m/s], shaft speed [rpm], road time [s])`` of ``points``, its mean heat per element [W].
 
     With ``states`` (shape (n_state, n_thermal), one temperature [°C] per thermal element,
-    the path map) the first column of a row is the index of its state instead."""
+    the path map) the first column of a row is the index of its state instead; with
+    ``source`` (``"road"`` or ``"orders"``) each run has that source alone."""
     s = model.scenario.model_copy(update={"drive": model.spec})
     params: dict[str, object] = {
         "scenario": dump_scenario(s),
@@ -360,6 +378,8 @@ def map_plan(
     }
     if states is not None:
         params["states"] = np.asarray(states, dtype=float)
+    if source is not None:
+        params["source"] = source
     return StudyPlan(
         len(points),
         _map_chunk,
@@ -392,6 +412,7 @@ def _map_chunk(plan: StudyPlan, start: int, stop: int) -> dict[str, np.ndarray]:
     model = _MODELS[key]
     pts = np.asarray(plan.params["points"])[start:stop]
     states = plan.params.get("states")
+    source = plan.params.get("source")
     roads = _Roads(model)
     cases, labels, at = [], [], {}
     for T, c, v, n, tr in pts:
@@ -406,6 +427,7 @@ def _map_chunk(plan: StudyPlan, start: int, stop: int) -> dict[str, np.ndarray]:
             rpm=np.array([n]),
             road_time=np.array([tr]),
             roads=roads,
+            source=source,
         )
         where = (
             f"T = {T:.3g} °C"
@@ -415,6 +437,7 @@ def _map_chunk(plan: StudyPlan, start: int, stop: int) -> dict[str, np.ndarray]:
         labels.append(
             (f"class {model.classes[int(c)]}, " if model.classes[int(c)] else "")
             + f"v = {v:.3g} m/s ({n:.0f} rpm), {where}"
+            + (f", {source} alone" if source else "")
         )
     return {"heat_W": mean_heat(model, cases, labels)}
 
@@ -625,3 +648,102 @@ def build_path_map(
         )
         power[:, :, ran] = cols
     return PathMap(times, states, ran, power, runs)
+
+
+def _pchip_rows(nodes: np.ndarray, table: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Row ``k`` of ``table`` (shape (n, n_node)) as a PCHIP over ``nodes`` at ``x[k]``
+    (clipped to the nodes), as the drive evaluates the heat map in temperature."""
+    from scipy.interpolate import PchipInterpolator
+
+    c = PchipInterpolator(nodes, table, axis=1).c  # (4, n_node − 1, n)
+    xc = np.clip(x, nodes[0], nodes[-1])
+    i = np.minimum(np.searchsorted(nodes, xc, side="right") - 1, nodes.size - 2)
+    d = xc - nodes[i]
+    rows = np.arange(x.size)
+    cc = c[:, i, rows]
+    return ((cc[0] * d + cc[1]) * d + cc[2]) * d + cc[3]
+
+
+@dataclass(frozen=True, eq=False)
+class SourceMap:
+    """The heat map's runs with each source alone (:data:`~.setup.MAP_SOURCES`: the road,
+    the powertrain's orders), at the heat map's nodes and on its stretches of road.
+
+    At an operating point (speed, every element at one temperature) each source's share of
+    an element's heat is its heat alone over the heat with every input; the drive splits
+    each element's vibration heat along its path by these shares
+    (:meth:`split`). For a linear element the parts add up to the whole up to the cross
+    terms of road and orders, ``2 c ⟨v_road v_orders⟩``, which average out over a run (the
+    road's lines and the orders are independent inputs at distinct frequencies); for a
+    nonlinear one (stops, dyno tables, knees) each part is its source's heat alone and the
+    residual says how far they are from adding up.
+
+    Attributes
+    ----------
+    sources : tuple of str
+    power : ndarray, shape (n_source, n_class, n_v, n_T, n_element)
+        Mean heat power [W] of each source alone.
+    runs : int
+        Short runs computed.
+    """
+
+    sources: tuple[str, ...]
+    power: np.ndarray
+    runs: int
+
+    def shares(
+        self,
+        model: DriveModel,
+        heat_map: HeatMap,
+        klass: np.ndarray,
+        speed: np.ndarray,
+        temperature: np.ndarray,
+    ) -> np.ndarray:
+        """Each source's share of every thermal element's heat at the drive's samples: at
+        speed ``speed[k]`` [m/s] of class ``klass[k]``, every element at its temperature
+        ``temperature[k, j]`` [°C] (interpolated as the heat map; 0 where the whole is 0).
+
+        Returns
+        -------
+        ndarray, shape (n_source, n_t, n_thermal)
+        """
+        Tn = heat_map.temperatures
+        th = list(model.thermal)
+        out = np.zeros((len(self.sources), speed.size, len(th)))
+        for j, e in enumerate(th):
+            x = temperature[:, j]
+            tab = np.maximum(heat_map.table_on_speeds(heat_map.power[..., e], klass, speed), 0)
+            whole = np.maximum(_pchip_rows(Tn, tab, x), 0.0)
+            ok = whole > 0.0
+            for s in range(len(self.sources)):
+                tab = np.maximum(heat_map.table_on_speeds(self.power[s, ..., e], klass, speed), 0)
+                part = np.maximum(_pchip_rows(Tn, tab, x), 0.0)
+                out[s, ok, j] = part[ok] / whole[ok]
+        return out
+
+
+def build_source_map(
+    model: DriveModel,
+    heat_map: HeatMap,
+    *,
+    progress: Progress | None = None,
+    execution: Execution | None = None,
+) -> SourceMap:
+    """The heat map's runs once per source alone (:class:`SourceMap`): the same operating
+    points, temperature columns and stretches of road, each source's other inputs silent."""
+    from .setup import MAP_SOURCES
+
+    power, runs = [], 0
+    for src in MAP_SOURCES:
+        p, n = _map_columns(
+            model,
+            heat_map.speeds,
+            heat_map.rpm,
+            heat_map.temperatures,
+            progress,
+            execution,
+            source=src,
+        )
+        power.append(p)
+        runs += n
+    return SourceMap(MAP_SOURCES, np.stack(power), runs)

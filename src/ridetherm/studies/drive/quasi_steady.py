@@ -11,7 +11,15 @@ from ...analysis.temperature import TemperatureHistory, simulate_temperatures
 from ...errors import InputError
 from ..batch import Execution
 from .events import _EVENT_NOTE, EventHeat
-from .heatmap import HeatMap, PathMap, build_heat_map, build_path_map, extend_heat_map
+from .heatmap import (
+    HeatMap,
+    PathMap,
+    SourceMap,
+    build_heat_map,
+    build_path_map,
+    build_source_map,
+    extend_heat_map,
+)
 from .result import DriveResult, _result
 from .setup import DriveModel, Progress
 from .torque import reaction_heat
@@ -126,6 +134,7 @@ def drive_quasi_steady(
     map_progress: Progress | None = None,
     unsafe: bool = False,
     execution: Execution | None = None,
+    by_source: bool = True,
 ) -> DriveResult:
     """Temperatures over the drive with the heat interpolated from the heat map, each
     element's heat corrected to every element at its own temperature by the path map.
@@ -154,6 +163,9 @@ def drive_quasi_steady(
         Passed to the stability pre-check of the map.
     execution : Execution, optional
         Where the map's short runs are computed (see :func:`build_heat_map`).
+    by_source : bool
+        Split every element's vibration heat into road, torque reaction and powertrain
+        orders (:func:`split_by_source`; the source map's runs, twice the heat map's).
 
     Returns
     -------
@@ -196,6 +208,10 @@ def drive_quasi_steady(
         pm, path_runs, path_passes = new, path_runs + new.runs, path_passes + 1
         hist, heat, kicks, hm = _integrate(model, hm, pm, shown(p), map_progress, execution)
     vib = np.array([heat.vibration(k, hist.temperature[k])[0] for k in range(t.size)])
+    sm = None
+    if by_source:
+        sm = build_source_map(model, hm, progress=map_progress, execution=execution)
+    split = None if sm is None else split_by_source(model, hm, sm, hist, vib)
     vib = vib + heat.reaction
     extra = [
         f"heat map: {hm.runs} short runs ({model.settle_steps * model.solver.dt:g} s "
@@ -214,9 +230,59 @@ def drive_quasi_steady(
             "heat map's at its temperature plus the difference the others' own temperatures "
             "make there, linear in time between the states"
         )
+    if sm is not None:
+        extra.append(SOURCE_NOTE.format(runs=sm.runs))
     if model.events:
         extra.append(_EVENT_NOTE + "; on the road realisation the heat map averages")
-    return _result(model, "quasi-steady", hist, vib, hm, extra, kicks.events(hist), path_map=pm)
+    return _result(
+        model,
+        "quasi-steady",
+        hist,
+        vib,
+        hm,
+        extra,
+        kicks.events(hist),
+        path_map=pm,
+        source_power=split,
+    )
+
+
+SOURCE_NOTE = (
+    "heat by source: the heat map's {runs} runs repeated with the road alone and with the "
+    "powertrain's orders alone (same operating points, temperatures and road); each "
+    "element's vibration heat along the drive is split by the shares the sources have at "
+    "its speed and temperature, the torque reaction quasi-static beside them; the residual "
+    "is what the parts do not add up to (cross terms of road and orders, nonlinear "
+    "elements); road events not split"
+)
+
+
+def split_by_source(
+    model: DriveModel,
+    heat_map: HeatMap,
+    source_map: SourceMap,
+    hist: TemperatureHistory,
+    vib: np.ndarray,
+) -> np.ndarray:
+    """The drive's vibration heat from the heat map (torque reaction not included) split by
+    source at the samples: ``P_s,e(t) = σ_s,e(v(t), T_e(t)) P_e(t)``, with ``σ`` each
+    source's share at the operating point (:meth:`SourceMap.shares`), and the residual
+    ``(1 − Σ_s σ_s,e) P_e(t)`` last.
+
+    Parameters
+    ----------
+    vib : ndarray, shape (n_t, n_thermal)
+        The heat [W] the drive took from the heat map and path map at its samples.
+
+    Returns
+    -------
+    ndarray, shape (n_source + 1, n_t, n_thermal)
+        [W]: each source of :data:`~.setup.MAP_SOURCES`, then the residual.
+    """
+    t, v = model.cycle.time, model.cycle.speed
+    sh = source_map.shares(model, heat_map, model.sample_class[: t.size], v, hist.temperature)
+    parts = sh * vib[None]
+    return np.concatenate([parts, (vib - parts.sum(axis=0))[None]])
 
 
 def one_way_history(model: DriveModel, heat_map: HeatMap, T_ref: float) -> TemperatureHistory:

@@ -61,6 +61,10 @@ class DriveResult:
     reaction_power : ndarray, shape (n_t, n_thermal), optional
         The part of ``vibration_power`` the drive unit's torque reaction gives [W],
         quasi-static (:mod:`.torque`); zeros for a unit that only heaves.
+    source_power : ndarray, shape (n_source + 1, n_t, n_thermal), optional
+        The part of ``vibration_power`` less ``reaction_power`` each source of
+        :data:`~.setup.MAP_SOURCES` gives [W], then the residual the parts leave
+        (quasi-steady with the split by source, :func:`~.quasi_steady.split_by_source`).
     baseline : ndarray, shape (n_t, n_thermal), optional
         Temperatures [°C] of the same drive without vibration heat (rolling resistance,
         the start and the air temperatures alone): what the element would reach anyway. A
@@ -87,6 +91,7 @@ class DriveResult:
     baseline: np.ndarray | None = None
     reaction_power: np.ndarray | None = None
     path_map: PathMap | None = None
+    source_power: np.ndarray | None = None
 
     @property
     def vibration_rise(self) -> np.ndarray:
@@ -139,11 +144,22 @@ class DriveResult:
         P, t = self.reaction_power, self.time
         return (0.5 * (P[1:] + P[:-1]) * np.diff(t)[:, None]).sum(axis=0)
 
+    @property
+    def source_heat(self) -> np.ndarray | None:
+        """Each element's vibration heat over the drive by source [J], shape
+        (n_source + 1, n_thermal): the road, the powertrain's orders, then the residual
+        (trapezoids over the samples, as :attr:`reaction_heat`); None without the split."""
+        if self.source_power is None:
+            return None
+        P, t = self.source_power, self.time
+        return (0.5 * (P[:, 1:] + P[:, :-1]) * np.diff(t)[None, :, None]).sum(axis=1)
+
     def summary_rows(self) -> list[dict[str, Any]]:
         """One row per element: peak and final temperature, time above the limit, heat."""
         h = self.history
         above = self.time_above_limits()
         rise = self.vibration_rise
+        by = self.source_heat
         rows = []
         for j, name in enumerate(self.names):
             lim = float(self.limits[j])
@@ -164,6 +180,9 @@ class DriveResult:
                     "time_above_limit_s": float(above[j]) if math.isfinite(lim) else "",
                     "vibration_heat_J": float(self.vibration_heat[-1, j]),
                     "torque_reaction_heat_J": float(self.reaction_heat[j]),
+                    "road_heat_J": "" if by is None else float(by[0, j]),
+                    "powertrain_orders_heat_J": "" if by is None else float(by[1, j]),
+                    "source_residual_J": "" if by is None else float(by[2, j]),
                     "rolling_heat_J": float(self.rolling_heat[-1, j]),
                     "heat_to_air_J": float(h.heat_out[-1, j]),
                     "stored_J": float(h.stored[-1, j]),
@@ -309,6 +328,7 @@ def _result(
     events: Sequence[Any] = (),
     *,
     path_map: PathMap | None = None,
+    source_power: np.ndarray | None = None,
 ) -> DriveResult:
     t, v = hist.time, hist.speed
     rr, rr_E = _rolling(model, t, v)
@@ -338,5 +358,6 @@ def _result(
         events=tuple(events),
         baseline=base,
         path_map=path_map,
+        source_power=source_power,
         reaction_power=reaction_heat(model, t)[:, list(model.thermal)],
     )

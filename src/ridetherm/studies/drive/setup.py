@@ -36,6 +36,7 @@ from ..build import (
 )
 
 __all__ = [
+    "MAP_SOURCES",
     "DriveModel",
     "damping_factors",
     "mean_heat",
@@ -601,6 +602,7 @@ def operating_cases(
     rpm: np.ndarray | None = None,
     road_time: np.ndarray | None = None,
     roads: _Roads | None = None,
+    source: str | None = None,
 ) -> list[Case]:
     """Cases of one vehicle at operating points: speed, road class, shaft speed.
 
@@ -620,7 +622,15 @@ def operating_cases(
         successive times see successive stretches of road (default 0).
     roads : optional
         A cache of wheel inputs shared between calls.
+    source : {"road", "orders"}, optional
+        One source alone (:data:`MAP_SOURCES`): ``"road"`` the road under every wheel with
+        no powertrain force or torque, ``"orders"`` the powertrain's force and orders on a
+        flat road; default every input. The silent inputs keep their lines at zero
+        amplitude, so that a source's case is the whole case with the other's amplitudes
+        set to zero.
     """
+    if source is not None and source not in MAP_SOURCES:
+        raise InputError("source", source, " or ".join(MAP_SOURCES))
     roads = roads or _Roads(model)
     v = np.asarray(speeds, dtype=float)
     n = np.asarray(shaft_rpm(model, v) if rpm is None else rpm, dtype=float)
@@ -629,8 +639,24 @@ def operating_cases(
         wheels = roads(float(v[i]), model.classes[int(classes[i])])
         if road_time is not None and road_time[i] != 0.0:
             wheels = tuple(w.delayed(-float(road_time[i])) for w in wheels)
-        out.append(Case(vehicle, wheels, _forces(model, vehicle, float(v[i]), float(n[i]))))
+        forces = _forces(model, vehicle, float(v[i]), float(n[i]))
+        if source == "orders":
+            wheels = tuple(_silent(w) for w in wheels)
+        elif source == "road":
+            forces = tuple(_silent(f) for f in forces)
+        out.append(Case(vehicle, wheels, forces))
     return out
+
+
+#: The sources a drive's heat is split into beside the torque reaction (:mod:`.torque`):
+#: the road, and the powertrain's orders (the paper's vertical force and a turning unit's
+#: engine or motor orders), each run alone (:func:`operating_cases`).
+MAP_SOURCES = ("road", "orders")
+
+
+def _silent(series: HarmonicSeries) -> HarmonicSeries:
+    """The same lines at zero amplitude (an input left out of a source's run)."""
+    return HarmonicSeries(series.frequencies, np.zeros_like(series.amplitudes), series.phases)
 
 
 def _forces(
