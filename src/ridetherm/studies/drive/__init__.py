@@ -58,13 +58,21 @@ its temperature as future work (Demić, conclusion). Vibration and heat live on 
    advanced to the sample's time; the windows of consecutive samples tile the road met along
    the drive); temperatures and properties are updated between batches of windows every
    ``cosim.update`` seconds. Every window is *restarted* from rest, its road ``settle``
-   seconds earlier, and the settling part is left out, as in the map: the batch engine
-   starts each run at rest (it takes no initial state), and the vibration forgets its start
-   within a few decay times of its slowest mode (0.44 s for a 1.2 Hz body mode at ζ = 0.3),
-   so restarting costs the settling steps (twice the vibration of the drive itself) but no
-   accuracy.
+   seconds earlier (at least :data:`~.cosim.COSIM_SETTLE`), and the settling part is left out, as in the map: the
+   batch engine starts each run at rest (it takes no initial state), and the vibration
+   forgets its start within a few decay times of its slowest mode. A start from rest lacks
+   the energy of the steady motion, and the deficit decays as that mode (ζ ≈ 0.12 for a
+   body mode above a damper's knee): after the map's 1 s a 1 s window holds 0.1–0.5 % less
+   heat than a continuous run over the same road (the realistic cars' dampers at 30 m/s),
+   after 2 s within 0.06 %. A 32 s map run dilutes the same deficit 32-fold.
 
-6. **Road events.** Each event of the road is met where the distance travelled reaches its
+6. **Heat by source.** The heat map's runs repeated with the road alone and with the
+   powertrain's orders alone (:class:`~.heatmap.SourceMap`) give each source's share of an
+   element's heat at every operating point; the drive splits each element's heat along its
+   path by these shares, beside the torque reaction's quasi-static heat, and reports what
+   the parts do not add up to (:func:`~.quasi_steady.split_by_source`).
+
+7. **Road events.** Each event of the road is met where the distance travelled reaches its
    ``at``; its heat is the difference of two short runs at that speed and temperature, with
    and without it, and enters every element's node as a jump ``ΔT = E/C``
    (:mod:`.events`).
@@ -90,8 +98,10 @@ from .dataset import drive_dataset
 from .heatmap import (
     HeatMap,
     PathMap,
+    SourceMap,
     build_heat_map,
     build_path_map,
+    build_source_map,
     extend_heat_map,
     map_plan,
     map_runs,
@@ -100,6 +110,7 @@ from .needs import drive_needs
 from .quasi_steady import drive_quasi_steady, one_way_history
 from .result import DriveResult
 from .setup import (
+    MAP_SOURCES,
     DriveModel,
     damping_factors,
     mean_heat,
@@ -110,12 +121,15 @@ from .setup import (
 )
 
 __all__ = [
+    "MAP_SOURCES",
     "DriveModel",
     "DriveResult",
     "HeatMap",
     "PathMap",
+    "SourceMap",
     "build_heat_map",
     "build_path_map",
+    "build_source_map",
     "compare_methods",
     "damping_factors",
     "drive_cosim",

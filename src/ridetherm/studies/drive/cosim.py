@@ -35,8 +35,9 @@ def drive_cosim(
     ``cosim.window``, by default the cycle's sample step, so that the windows of consecutive
     samples tile the road met along the drive). The windows of ``cosim.update`` seconds of
     drive form one batch, after which the temperatures are integrated over those seconds and
-    the properties updated. Each window restarts from rest, its road ``settle`` seconds
-    earlier, and leaves the settling part out (see the module notes).
+    the properties updated. Each window restarts from rest, its road ``map.settle`` (at
+    least :data:`COSIM_SETTLE`) seconds earlier, and leaves the settling part out (see the
+    module notes).
 
     Parameters
     ----------
@@ -115,13 +116,26 @@ def drive_cosim(
     return _result(cm, "co-simulation", hist, vib, None, extra, kicks.events(hist))
 
 
+#: Settling of each co-simulation window [s], at least (measured on the realistic full cars
+#: at 30 m/s against one continuous run over the same road: 1 s windows restarted from rest
+#: after 1 s of settling hold 0.1–0.5 % less heat in the dampers, 0.4–0.7 % in the mounts;
+#: after 2 s within 0.06 %, after 3 s within 0.05 %; the start's deficit decays as the
+#: slowest mode, ζ ≈ 0.12 for a body mode above a damper's knee). A 32 s map run dilutes the
+#: same deficit 32-fold, so the map keeps ``map.settle``.
+COSIM_SETTLE = 2.0
+
+
 def _cosim_model(model: DriveModel) -> DriveModel:
-    """The model with the co-simulation's window (default: the cycle's median step)."""
+    """The model with the co-simulation's window (default: the cycle's median step) and
+    settling (``map.settle``, at least :data:`COSIM_SETTLE`), in whole steps of the drive's
+    solver (its step refined for high orders, if need be)."""
     w = model.spec.cosim.window
     if w is None:
         w = float(np.median(np.diff(model.cycle.time)))
-    steps = model.settle_steps + max(1, round(w / model.solver.dt))
-    return replace(model, solver=replace(model.solver, steps=steps))
+    dt = model.solver.dt
+    settle = max(model.settle_steps, round(COSIM_SETTLE / dt))
+    steps = settle + max(1, round(w / dt))
+    return replace(model, settle_steps=settle, solver=replace(model.solver, steps=steps))
 
 
 def _join(parts: Sequence[TemperatureHistory]) -> TemperatureHistory:
