@@ -58,9 +58,10 @@ its temperature as future work (Demić, conclusion). Vibration and heat live on 
    advanced to the sample's time; the windows of consecutive samples tile the road met along
    the drive); temperatures and properties are updated between batches of windows every
    ``cosim.update`` seconds. Every window is *restarted* from rest, its road ``settle``
-   seconds earlier (at least :data:`~.cosim.COSIM_SETTLE`), and the settling part is left out, as in the map: the
-   batch engine starts each run at rest (it takes no initial state), and the vibration
-   forgets its start within a few decay times of its slowest mode. A start from rest lacks
+   seconds earlier (at least :data:`~.cosim.COSIM_SETTLE`), and the settling part is left
+   out, as in the map: the batch engine starts each run at rest (it takes no initial
+   state), and the vibration forgets its start within a few decay times of its slowest
+   mode. A start from rest lacks
    the energy of the steady motion, and the deficit decays as that mode (ζ ≈ 0.12 for a
    body mode above a damper's knee): after the map's 1 s a 1 s window holds 0.1–0.5 % less
    heat than a continuous run over the same road (the realistic cars' dampers at 30 m/s),
