@@ -1,7 +1,8 @@
 """The quasi-steady drive against the co-simulation over the WLTC, for the realistic ICE and EV
 full cars: every element's vibration energy and final temperature (in % of its rise over
 the start, and of its rise over the drive without vibration heat), for the heat map alone
-(1 pass) and with the path map (2 passes), and the cost of each.
+(1 pass) and with the path map (2 passes), and the cost of each (and of the split by
+source, the source map's runs).
 
 Run: ``RIDETHERM_THREADS=2 python tests/drive_acceptance.py [SCENARIO.toml ...]`` (minutes:
 the co-simulation of a WLTC takes about a minute on 2 cores). Exits 1 if an element is
@@ -15,7 +16,13 @@ import time
 from pathlib import Path
 
 from ridetherm.io.scenario import load_scenario
-from ridetherm.studies.drive import build_heat_map, drive_cosim, drive_quasi_steady, setup_drive
+from ridetherm.studies.drive import (
+    build_heat_map,
+    build_source_map,
+    drive_cosim,
+    drive_quasi_steady,
+    setup_drive,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,8 +40,11 @@ def main() -> int:
         res = {}
         for passes in (1, 2):
             t0 = time.perf_counter()
-            res[passes] = drive_quasi_steady(m, hm, passes=passes)
+            res[passes] = drive_quasi_steady(m, hm, passes=passes, by_source=False)
             res[passes, "s"] = time.perf_counter() - t0 + t_map
+        t0 = time.perf_counter()
+        build_source_map(m, hm)
+        t_src = time.perf_counter() - t0
         t0 = time.perf_counter()
         c = drive_cosim(m)
         t_cs = time.perf_counter() - t0
@@ -46,7 +56,8 @@ def main() -> int:
         print(
             f"\n{m.scenario.name}, {m.cycle.name}: heat map {hm.runs} runs, path map "
             f"{pm.runs if pm else 0} runs; quasi-steady {res[1, 's']:.1f} s (1 pass), "
-            f"{res[2, 's']:.1f} s (2 passes), co-simulation {t_cs:.1f} s"
+            f"{res[2, 's']:.1f} s (2 passes), + {t_src:.1f} s for the split by source, "
+            f"co-simulation {t_cs:.1f} s"
         )
         print(
             f"{'element':15s} {'E cosim [kJ]':>12s} | {'energy [%]':>17s} | "
