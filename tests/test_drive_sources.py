@@ -22,6 +22,7 @@ from ridetherm.io.scenario import parse_scenario
 from ridetherm.model.laws import PolynomialDamper, PolynomialSpring
 from ridetherm.solve.engine import Case
 from ridetherm.studies.drive import (
+    drive_dataset,
     drive_quasi_steady,
     mean_heat,
     operating_cases,
@@ -122,6 +123,13 @@ def test_the_drive_splits_each_elements_heat_into_parts_that_add_up(tmp_path):
         if name.startswith("tyre"):  # the engine's orders hardly reach a tyre
             assert row["powertrain_orders_heat_J"] < 1e-3 * row["road_heat_J"]
     assert any("heat by source" in note for note in r.notes)
+    ds = drive_dataset(r)
+    np.testing.assert_array_equal(
+        ds["heat_by_source_J"].sel(source="torque reaction").values, r.reaction_heat
+    )
+    np.testing.assert_array_equal(
+        ds["heat_by_source_J"].sel(source="powertrain orders").values, by[1]
+    )
 
 
 def test_without_orders_the_road_is_the_whole_and_nothing_is_left(tmp_path):

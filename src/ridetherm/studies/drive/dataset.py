@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from .result import DriveResult
 
 if TYPE_CHECKING:
@@ -18,13 +20,15 @@ def drive_dataset(result: DriveResult) -> xr.Dataset:
 
     Variables: ``temperature_C``, ``vibration_W``, ``rolling_W``, ``heat_in_J``,
     ``heat_to_air_J``, ``speed_m_s``, ``shaft_rpm``, ``limit_C`` (NaN: none) and
-    ``time_above_limit_s``; attributes name the scenario, the method and the cycle.
+    ``time_above_limit_s``, and with the split by source ``heat_by_source_J`` (dimensions
+    ``source``, ``element``: road, torque reaction, powertrain orders, residual); attributes
+    name the scenario, the method and the cycle.
     """
     import xarray as xr
 
     h = result.history
     dims = ("time", "element")
-    return xr.Dataset(
+    ds = xr.Dataset(
         {
             "temperature_C": (
                 dims,
@@ -81,3 +85,20 @@ def drive_dataset(result: DriveResult) -> xr.Dataset:
             "notes": "; ".join(result.notes),
         },
     )
+    by = result.source_heat
+    if by is not None:
+        ds["heat_by_source_J"] = xr.DataArray(
+            np.stack([by[0], result.reaction_heat, by[1], by[2]]),
+            dims=("source", "element"),
+            coords={"source": list(SOURCE_NAMES)},
+            attrs={
+                "units": "J",
+                "long_name": "vibration heat over the drive by source (residual: what the "
+                "parts do not add up to)",
+            },
+        )
+    return ds
+
+
+#: The sources of ``heat_by_source_J``, in its order.
+SOURCE_NAMES = ("road", "torque reaction", "powertrain orders", "residual")

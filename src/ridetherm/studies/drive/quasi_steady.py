@@ -248,8 +248,8 @@ def drive_quasi_steady(
 
 
 SOURCE_NOTE = (
-    "heat by source: the heat map's {runs} runs repeated with the road alone and with the "
-    "powertrain's orders alone (same operating points, temperatures and road); each "
+    "heat by source: {runs} short runs, the heat map's repeated with the road alone and with "
+    "the powertrain's orders alone (same operating points, temperatures and road); each "
     "element's vibration heat along the drive is split by the shares the sources have at "
     "its speed and temperature, the torque reaction quasi-static beside them; the residual "
     "is what the parts do not add up to (cross terms of road and orders, nonlinear "
