@@ -71,7 +71,9 @@ def drive_cosim(
     T_now = cm.T0.copy()
     parts: list[TemperatureHistory] = []
     vib = np.zeros((n, len(th)))
-    kicks = EventHeat(cm, road_time=True)  # the road's events, on the road met then
+    # the road's events, on the road met then; their runs are of their own length, led in
+    # by map.settle as the quasi-steady drive's (a window's settling is not theirs)
+    kicks = EventHeat(model, road_time=True)
     met = [p for p in cm.events if p.time <= t[-1]]
     a = 0
     while a < n - 1:
