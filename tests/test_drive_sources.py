@@ -157,3 +157,29 @@ def test_the_split_can_be_left_out_and_the_summary_says_so(tmp_path):
     row = r.summary_rows()[0]
     assert row["road_heat_J"] == "" and row["powertrain_orders_heat_J"] == ""
     assert np.all(shaft_rpm(m, np.array([0.0])) > 0)  # the engine idles at standstill
+
+
+def test_ridetherm_drive_prints_and_writes_the_split(tmp_path):
+    import csv
+
+    from typer.testing import CliRunner
+
+    from ridetherm.cli import app
+    from ridetherm.io.scenario import dump_scenario
+
+    s = _scenario("scenarios/realistic-full-ice.toml", tmp_path)
+    f = tmp_path / "ice.toml"
+    f.write_text(dump_scenario(s), encoding="utf-8")
+    out = tmp_path / "out"
+    res = CliRunner().invoke(
+        app, ["drive", str(f), "--no-plots", "--out", str(out)], env={"COLUMNS": "200"}
+    )
+    assert res.exit_code == 0, res.output
+    assert "vibration heat by source [kJ]" in res.output
+    with open(out / "summary.csv", encoding="utf-8", newline="") as fh:
+        rows = {r["element"]: r for r in csv.DictReader(fh)}
+    m = rows["mount_1"]
+    parts = ("road_heat_J", "torque_reaction_heat_J", "powertrain_orders_heat_J")
+    total = sum(float(m[k]) for k in parts) + float(m["source_residual_J"])
+    assert total == pytest.approx(float(m["vibration_heat_J"]), rel=1e-3)
+    assert all(float(m[k]) > 0 for k in parts)
