@@ -102,7 +102,7 @@ def test_superposition_of_road_and_orders_holds_exactly_for_a_linear_car():
 
 def test_the_drive_splits_each_elements_heat_into_parts_that_add_up(tmp_path):
     m = setup_drive(_scenario("scenarios/realistic-full-ice.toml", tmp_path), base=tmp_path)
-    r = drive_quasi_steady(m)
+    r = drive_quasi_steady(m, by_source=True)
     by, t = r.source_heat, r.time
     rows = {row["element"]: row for row in r.summary_rows()}
     # the torque reaction is its quasi-static value along the cycle, apart from the map's
@@ -140,7 +140,7 @@ def test_without_orders_the_road_is_the_whole_and_nothing_is_left(tmp_path):
         gas_torque_ratio=0.0,
     )
     m = setup_drive(s, base=tmp_path)
-    r = drive_quasi_steady(m)
+    r = drive_quasi_steady(m, by_source=True)
     by = r.source_heat
     assert np.all(by[1] == 0.0)  # no orders: no heat from them, exactly
     assert np.all(by[2] == 0.0)  # the road's runs are the whole runs: no residual
@@ -150,9 +150,9 @@ def test_without_orders_the_road_is_the_whole_and_nothing_is_left(tmp_path):
     assert np.all(r.reaction_heat[[i for i, k in enumerate(r.kinds) if k == "mount"]] > 0)
 
 
-def test_the_split_can_be_left_out_and_the_summary_says_so(tmp_path):
+def test_without_the_split_the_summary_leaves_its_columns_empty(tmp_path):
     m = setup_drive(_scenario("scenarios/realistic-full-ice.toml", tmp_path), base=tmp_path)
-    r = drive_quasi_steady(m, by_source=False)
+    r = drive_quasi_steady(m)
     assert r.source_heat is None
     row = r.summary_rows()[0]
     assert row["road_heat_J"] == "" and row["powertrain_orders_heat_J"] == ""
@@ -183,3 +183,27 @@ def test_ridetherm_drive_prints_and_writes_the_split(tmp_path):
     total = sum(float(m[k]) for k in parts) + float(m["source_residual_J"])
     assert total == pytest.approx(float(m["vibration_heat_J"]), rel=1e-3)
     assert all(float(m[k]) > 0 for k in parts)
+
+
+@pytest.mark.parametrize("source", ["road", "orders"])
+def test_a_source_maps_chunk_on_a_worker_is_the_one_batch_map(source):
+    from ridetherm.studies.drive.heatmap import (
+        _map_chunk,
+        _map_columns,
+        _points,
+        _road_times,
+        map_plan,
+    )
+
+    d = tomllib.loads(Path("scenarios/realistic-full-ice.toml").read_text(encoding="utf-8"))
+    d["drive"] = {"cycle": "constant", "speed": 20, "duration": 60, "map": {"window": 2.0}}
+    m = setup_drive(parse_scenario(d))
+    speeds, _, _, rpm = _speed_nodes(m)
+    T = np.array([20.0, 40.0])
+    batch, _ = _map_columns(m, speeds, rpm, T, None, None, source=source)
+    keys, where = _points(m, speeds, rpm)
+    rt = _road_times(m, len(keys))
+    rows = [[t, c, v, n, r] for t in T for (c, v, n), r in zip(keys, rt, strict=True)]
+    plan = map_plan(m, np.array(rows), 64, source=source)
+    chunk = _map_chunk(plan, 0, len(rows))["heat_W"].reshape(T.size, len(keys), -1)
+    np.testing.assert_array_equal(chunk[:, where].transpose(1, 2, 0, 3), batch)

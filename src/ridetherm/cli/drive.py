@@ -551,7 +551,7 @@ def drive(
                 m.cycle.time.size, f"{m.scenario.name}: temperatures", threshold=600
             )
             try:
-                r = drive_quasi_steady(m, hm, progress=cb, execution=run)
+                r = drive_quasi_steady(m, hm, progress=cb, execution=run, by_source=True)
             finally:
                 stop()
             results.append(r)

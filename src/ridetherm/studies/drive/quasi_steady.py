@@ -134,7 +134,7 @@ def drive_quasi_steady(
     map_progress: Progress | None = None,
     unsafe: bool = False,
     execution: Execution | None = None,
-    by_source: bool = True,
+    by_source: bool = False,
 ) -> DriveResult:
     """Temperatures over the drive with the heat interpolated from the heat map, each
     element's heat corrected to every element at its own temperature by the path map.
@@ -164,8 +164,9 @@ def drive_quasi_steady(
     execution : Execution, optional
         Where the map's short runs are computed (see :func:`build_heat_map`).
     by_source : bool
-        Split every element's vibration heat into road, torque reaction and powertrain
-        orders (:func:`split_by_source`; the source map's runs, twice the heat map's).
+        Also split every element's vibration heat into road, torque reaction and powertrain
+        orders (:func:`split_by_source`; the source map's runs, twice the heat map's, so
+        off by default; ``ridetherm drive`` asks for it).
 
     Returns
     -------
