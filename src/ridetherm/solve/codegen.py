@@ -408,6 +408,16 @@ def _inline(
 FUSE_LIMIT = 20
 
 
+#: Lane groups of at most this many lanes (large vehicles, whose buffer limits the lanes) run
+#: their lane loops over all L lanes, the unused lanes of a last, partial group computing
+#: zeros (their buffer rows are zero: 1/M = 0 holds them at rest). With a constant count that
+#: is a multiple of the vector width LLVM compiles the vector loop alone; with the count of
+#: runs it adds a scalar copy of each loop for the remaining lanes, which doubled the code of
+#: the stage loops and took about a third of the first-use compile. A small vehicle's groups
+#: of 64 lanes keep the count of their runs: a single run computes one lane, not 64.
+CONSTANT_TRIP = 16
+
+
 def _fused(lay: _Layout) -> bool:
     """Two RK4 stages per lane loop (small vehicles) or one (large ones)."""
     return lay.nd <= FUSE_LIMIT
@@ -479,12 +489,14 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
     """
     R, L, nx, ny, na, nd, m = lay.rows, lay.lanes, lay.nx, lay.ny, lay.na, lay.nd, t.n_element
     i16, i20 = " " * 16, " " * 20
+    # the lane count of the loops: see CONSTANT_TRIP
+    trip = "L" if L <= CONSTANT_TRIP else "nl"
     ac = R.get("AC", 0)
     # the heat of an element that cannot dissipate (a bar, a dry stop) is 0: its rows are
     # never written (they stay at their start, 0), so the loops move no zeros around
     live = [i for i in range(nd) if not (i > nx and not t.dampers[i - nx - 1][0].dissipates)]
     heated = [e for e in range(m) if t.dampers[e][0].dissipates]
-    st0 = [f"{i16}for r in range(nl):"]
+    st0 = [f"{i16}for r in range({trip}):"]
     st0 += _inline(t, lay, "Y", 0, "P", i20, "a", f)
     st0 += [f"{i20}w[{(R['S'] + i) * L} + r] = ka_{i}" for i in live]
     st0 += [
@@ -500,7 +512,7 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
     if not _fused(lay):  # one stage per loop: a large vehicle's stage fills the registers alone
         s12 = []
         for stage, (hx, prow) in enumerate((("hh", "P"), ("h", "P2")), start=1):  # 2 and 3
-            s12 += [f"{i16}for r in range(nl):"]
+            s12 += [f"{i16}for r in range({trip}):"]
             s12 += _inline(t, lay, "T", 1, prow, i20, "a", f)
             s12 += [
                 f"{i20}w[{(R['S'] + i) * L} + r] = w[{(R['S'] + i) * L} + r] + 2.0 * ka_{i}"
@@ -513,7 +525,7 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
             if f is not None:
                 s12 += [f"{i20}w[{(ac + stage) * L} + r] = aca"]
     else:
-        s12 = [f"{i16}for r in range(nl):"]
+        s12 = [f"{i16}for r in range({trip}):"]
         s12 += _inline(t, lay, "T", 1, "P", i20, "a", f)
         s12 += [f"{i20}t{i} = w[{(R['Y'] + i) * L} + r] + hh * ka_{i}" for i in range(nx)]
         s12 += _inline(t, lay, [f"t{i}" for i in range(nx)], 1, "P2", i20, "b", f)
@@ -529,7 +541,7 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
         if f is not None:
             s12 += [f"{i20}w[{(ac + 1) * L} + r] = aca", f"{i20}w[{(ac + 2) * L} + r] = acb"]
 
-    s30 = [f"{i16}for r in range(nl):"]
+    s30 = [f"{i16}for r in range({trip}):"]
     s30 += _inline(t, lay, "T", 2, "P", i20, "a", f)
     for i in range(nx):
         y_i, s_i = (R["Y"] + i) * L, (R["S"] + i) * L
@@ -549,7 +561,7 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
             s30.append(f"{i20}n{nx + i} = {' + '.join(terms) or '0.0'}")
         s30 += [f"{i20}w[{(R['Y'] + nx + i) * L} + r] = n{nx + i}" for i in range(f.order)]
     if not _fused(lay):  # stage 3 alone; the next stage 0 in a loop of its own, from Y
-        s30 += [f"{i16}for r in range(nl):"]
+        s30 += [f"{i16}for r in range({trip}):"]
         s30 += [f"{i20}n{i} = w[{(R['Y'] + i) * L} + r]" for i in range(ny)]
     s30 += _inline(t, lay, [f"n{i}" for i in range(nx)], 2, "P2", i20, "b", f)
     s30 += [f"{i20}w[{(R['S'] + i) * L} + r] = kb_{i}" for i in live]
