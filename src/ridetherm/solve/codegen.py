@@ -595,13 +595,67 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
     # inf exceeds the bound, so a non-finite lane is flagged too. A flagged lane is checked
     # element by element (classify), which tells a failure from a false alarm.
     own = [e for e in range(m) if t.alias[e] < 0]  # an alias's deformation is its lead's
-    dd = " + ".join(f"dvb_{e} * dvb_{e}" for e in own)
-    vv = " + ".join(f"dvb_{m + e} * dvb_{m + e}" for e in own)
-    s30.append(f"{i20}ok = ({dd} <= bd2) & ({vv} <= bv2)")
+    # as running sums (sd_k = sd_{k-1} + D², in the order of a + b + … written out), which
+    # _hoisted moves up to each deformation: the deformations need not all be held to the end
+    for x, o in (("sd", 0), ("sv", m)):
+        for k, e in enumerate(own):
+            sq = f"dvb_{o + e} * dvb_{o + e}"
+            s30.append(f"{i20}{x}{k} = {sq}" if k == 0 else f"{i20}{x}{k} = {x}{k - 1} + {sq}")
+    s30.append(f"{i20}ok = (sd{len(own) - 1} <= bd2) & (sv{len(own) - 1} <= bv2)")
     s30.append(f"{i20}w[{(R['BAD']) * L} + r] = 0.0 if ok else 1.0")
     # an integer count: a floating-point reduction would keep the loop from vectorising
     s30.append(f"{i20}nbad += 0 if ok else 1")
-    return {"stage0": st0, "stages12": s12, "stage30": s30}
+    return {"stage0": _hoisted(st0), "stages12": _hoisted(s12), "stage30": _hoisted(s30)}
+
+
+_NAME = re.compile(r"\b[A-Za-z_]\w*\b")
+_ADDR = re.compile(r"w\[([^\]]*)\]")
+_KEYWORDS = frozenset({"w", "r", "max", "min", "abs", "if", "else", "and", "or", "not"})
+
+
+def _hoisted(lines: list[str]) -> list[str]:
+    """The lane loops' lines with every store to the buffer (and every derivative it stores)
+    moved up to just after the last line it depends on: the values it reads, the earlier reads
+    and writes of its row. Each value is computed by the same operations from the same
+    operands as before, so the results do not change; the values die sooner, so fewer are held
+    at once (fewer spills)."""
+    out: list[str] = []
+    body: list[str] = []
+
+    def flush() -> None:
+        placed: list[tuple[str, set[str], set[str], set[str]]] = []  # line, defs, uses, rows
+        for line in body:
+            code = line.strip()
+            lhs, op, rhs = code.partition(" = ") if " += " not in code else code.partition(" += ")
+            rows = set(_ADDR.findall(code))
+            uses = set(_NAME.findall(_ADDR.sub("", rhs))) - _KEYWORDS
+            store = lhs.startswith("w[")
+            defs = set() if store else {lhs}
+            if op == " += ":
+                uses |= defs
+            movable = (
+                store
+                or lhs.startswith(("ka_", "kb_", "dva_", "dvb_"))
+                or re.fullmatch(r"(n|sd|sv)\d+", lhs) is not None
+            )
+            at = len(placed)
+            if movable:
+                at = 0
+                for k, (_, d, _u, rw) in enumerate(placed):
+                    if d & uses or d & defs or (rows & rw):
+                        at = k + 1
+            placed.insert(at, (line, defs, uses, rows))
+        out.extend(x[0] for x in placed)
+        body.clear()
+
+    for line in lines:
+        if line.lstrip().startswith("for r in range"):
+            flush()
+            out.append(line)
+        else:
+            body.append(line)
+    flush()
+    return out
 
 
 def _rhs_functions(t: Topology, lay: _Layout, f: Filter | None) -> list[str]:
