@@ -411,10 +411,10 @@ FUSE_LIMIT = 20
 #: Lane groups of at most this many lanes (large vehicles, whose buffer limits the lanes) run
 #: their lane loops over all L lanes, the unused lanes of a last, partial group computing
 #: zeros (their buffer rows are zero: 1/M = 0 holds them at rest). With a constant count that
-#: is a multiple of the vector width LLVM compiles the vector loop alone; with the count of
-#: runs it adds a scalar copy of each loop for the remaining lanes, which doubled the code of
-#: the stage loops and took about a third of the first-use compile. A small vehicle's groups
-#: of 64 lanes keep the count of their runs: a single run computes one lane, not 64.
+#: is a multiple of the vector width LLVM needs no scalar copy of each loop for the remaining
+#: lanes: alone, this cut the first-use compile of the full cars by a quarter to a half
+#: (measured under load). A small vehicle's groups of 64 lanes keep the count of their runs: a
+#: single run computes one lane, not 64.
 CONSTANT_TRIP = 16
 
 
