@@ -408,6 +408,16 @@ def _inline(
 FUSE_LIMIT = 20
 
 
+#: Lane groups of at most this many lanes (large vehicles, whose buffer limits the lanes) run
+#: their lane loops over all L lanes, the unused lanes of a last, partial group computing
+#: zeros (their buffer rows are zero: 1/M = 0 holds them at rest). With a constant count that
+#: is a multiple of the vector width LLVM needs no scalar copy of each loop for the remaining
+#: lanes: alone, this cut the first-use compile of the full cars by a quarter to a half
+#: (measured under load). A small vehicle's groups of 64 lanes keep the count of their runs: a
+#: single run computes one lane, not 64.
+CONSTANT_TRIP = 16
+
+
 def _fused(lay: _Layout) -> bool:
     """Two RK4 stages per lane loop (small vehicles) or one (large ones)."""
     return lay.nd <= FUSE_LIMIT
@@ -479,12 +489,14 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
     """
     R, L, nx, ny, na, nd, m = lay.rows, lay.lanes, lay.nx, lay.ny, lay.na, lay.nd, t.n_element
     i16, i20 = " " * 16, " " * 20
+    # the lane count of the loops: see CONSTANT_TRIP
+    trip = "L" if L <= CONSTANT_TRIP else "nl"
     ac = R.get("AC", 0)
     # the heat of an element that cannot dissipate (a bar, a dry stop) is 0: its rows are
     # never written (they stay at their start, 0), so the loops move no zeros around
     live = [i for i in range(nd) if not (i > nx and not t.dampers[i - nx - 1][0].dissipates)]
     heated = [e for e in range(m) if t.dampers[e][0].dissipates]
-    st0 = [f"{i16}for r in range(nl):"]
+    st0 = [f"{i16}for r in range({trip}):"]
     st0 += _inline(t, lay, "Y", 0, "P", i20, "a", f)
     st0 += [f"{i20}w[{(R['S'] + i) * L} + r] = ka_{i}" for i in live]
     st0 += [
@@ -500,7 +512,7 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
     if not _fused(lay):  # one stage per loop: a large vehicle's stage fills the registers alone
         s12 = []
         for stage, (hx, prow) in enumerate((("hh", "P"), ("h", "P2")), start=1):  # 2 and 3
-            s12 += [f"{i16}for r in range(nl):"]
+            s12 += [f"{i16}for r in range({trip}):"]
             s12 += _inline(t, lay, "T", 1, prow, i20, "a", f)
             s12 += [
                 f"{i20}w[{(R['S'] + i) * L} + r] = w[{(R['S'] + i) * L} + r] + 2.0 * ka_{i}"
@@ -513,7 +525,7 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
             if f is not None:
                 s12 += [f"{i20}w[{(ac + stage) * L} + r] = aca"]
     else:
-        s12 = [f"{i16}for r in range(nl):"]
+        s12 = [f"{i16}for r in range({trip}):"]
         s12 += _inline(t, lay, "T", 1, "P", i20, "a", f)
         s12 += [f"{i20}t{i} = w[{(R['Y'] + i) * L} + r] + hh * ka_{i}" for i in range(nx)]
         s12 += _inline(t, lay, [f"t{i}" for i in range(nx)], 1, "P2", i20, "b", f)
@@ -529,7 +541,7 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
         if f is not None:
             s12 += [f"{i20}w[{(ac + 1) * L} + r] = aca", f"{i20}w[{(ac + 2) * L} + r] = acb"]
 
-    s30 = [f"{i16}for r in range(nl):"]
+    s30 = [f"{i16}for r in range({trip}):"]
     s30 += _inline(t, lay, "T", 2, "P", i20, "a", f)
     for i in range(nx):
         y_i, s_i = (R["Y"] + i) * L, (R["S"] + i) * L
@@ -549,7 +561,7 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
             s30.append(f"{i20}n{nx + i} = {' + '.join(terms) or '0.0'}")
         s30 += [f"{i20}w[{(R['Y'] + nx + i) * L} + r] = n{nx + i}" for i in range(f.order)]
     if not _fused(lay):  # stage 3 alone; the next stage 0 in a loop of its own, from Y
-        s30 += [f"{i16}for r in range(nl):"]
+        s30 += [f"{i16}for r in range({trip}):"]
         s30 += [f"{i20}n{i} = w[{(R['Y'] + i) * L} + r]" for i in range(ny)]
     s30 += _inline(t, lay, [f"n{i}" for i in range(nx)], 2, "P2", i20, "b", f)
     s30 += [f"{i20}w[{(R['S'] + i) * L} + r] = kb_{i}" for i in live]
@@ -583,13 +595,67 @@ def _stage_loops(t: Topology, lay: _Layout, f: Filter | None) -> dict[str, list[
     # inf exceeds the bound, so a non-finite lane is flagged too. A flagged lane is checked
     # element by element (classify), which tells a failure from a false alarm.
     own = [e for e in range(m) if t.alias[e] < 0]  # an alias's deformation is its lead's
-    dd = " + ".join(f"dvb_{e} * dvb_{e}" for e in own)
-    vv = " + ".join(f"dvb_{m + e} * dvb_{m + e}" for e in own)
-    s30.append(f"{i20}ok = ({dd} <= bd2) & ({vv} <= bv2)")
+    # as running sums (sd_k = sd_{k-1} + D², in the order of a + b + … written out), which
+    # _hoisted moves up to each deformation: the deformations need not all be held to the end
+    for x, o in (("sd", 0), ("sv", m)):
+        for k, e in enumerate(own):
+            sq = f"dvb_{o + e} * dvb_{o + e}"
+            s30.append(f"{i20}{x}{k} = {sq}" if k == 0 else f"{i20}{x}{k} = {x}{k - 1} + {sq}")
+    s30.append(f"{i20}ok = (sd{len(own) - 1} <= bd2) & (sv{len(own) - 1} <= bv2)")
     s30.append(f"{i20}w[{(R['BAD']) * L} + r] = 0.0 if ok else 1.0")
     # an integer count: a floating-point reduction would keep the loop from vectorising
     s30.append(f"{i20}nbad += 0 if ok else 1")
-    return {"stage0": st0, "stages12": s12, "stage30": s30}
+    return {"stage0": _hoisted(st0), "stages12": _hoisted(s12), "stage30": _hoisted(s30)}
+
+
+_NAME = re.compile(r"\b[A-Za-z_]\w*\b")
+_ADDR = re.compile(r"w\[([^\]]*)\]")
+_KEYWORDS = frozenset({"w", "r", "max", "min", "abs", "if", "else", "and", "or", "not"})
+
+
+def _hoisted(lines: list[str]) -> list[str]:
+    """The lane loops' lines with every store to the buffer (and every derivative it stores)
+    moved up to just after the last line it depends on: the values it reads, the earlier reads
+    and writes of its row. Each value is computed by the same operations from the same
+    operands as before, so the results do not change; the values die sooner, so fewer are held
+    at once (fewer spills)."""
+    out: list[str] = []
+    body: list[str] = []
+
+    def flush() -> None:
+        placed: list[tuple[str, set[str], set[str], set[str]]] = []  # line, defs, uses, rows
+        for line in body:
+            code = line.strip()
+            lhs, op, rhs = code.partition(" = ") if " += " not in code else code.partition(" += ")
+            rows = set(_ADDR.findall(code))
+            uses = set(_NAME.findall(_ADDR.sub("", rhs))) - _KEYWORDS
+            store = lhs.startswith("w[")
+            defs = set() if store else {lhs}
+            if op == " += ":
+                uses |= defs
+            movable = (
+                store
+                or lhs.startswith(("ka_", "kb_", "dva_", "dvb_"))
+                or re.fullmatch(r"(n|sd|sv)\d+", lhs) is not None
+            )
+            at = len(placed)
+            if movable:
+                at = 0
+                for k, (_, d, _u, rw) in enumerate(placed):
+                    if d & uses or d & defs or (rows & rw):
+                        at = k + 1
+            placed.insert(at, (line, defs, uses, rows))
+        out.extend(x[0] for x in placed)
+        body.clear()
+
+    for line in lines:
+        if line.lstrip().startswith("for r in range"):
+            flush()
+            out.append(line)
+        else:
+            body.append(line)
+    flush()
+    return out
 
 
 def _rhs_functions(t: Topology, lay: _Layout, f: Filter | None) -> list[str]:
