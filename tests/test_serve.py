@@ -583,6 +583,11 @@ def test_save_then_its_full_report_linked_from_the_page(short_full_car, tmp_path
 # --- the command: HTTP, refusals, Ctrl-C ---------------------------------------------------------
 
 
+def _sigint_default() -> None:
+    """In the child, before it runs: SIGINT at its default disposition."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class Child:
     """``ridetherm serve …`` as a child process, its printed URL read once it listens."""
 
@@ -594,6 +599,10 @@ class Child:
             stderr=subprocess.PIPE,
             text=True,
             env={**os.environ, **(env or {})},
+            # Ctrl-C as a terminal delivers it: a suite started in the background of a
+            # non-interactive shell (or under nohup) ignores SIGINT, its children inherit
+            # that, and a server that ignores SIGINT rightly goes on serving
+            preexec_fn=_sigint_default if os.name == "posix" else None,
         )
         self.lines: queue.Queue[str | None] = queue.Queue()
         self.out: list[str] = []
@@ -625,8 +634,14 @@ class Child:
             self.err.append(line)
 
     def finish(self) -> tuple[int, str, str]:
-        """Wait for the end; (exit code, stdout, stderr)."""
-        code = self.proc.wait(HANG)
+        """Wait for the end; (exit code, stdout, stderr). A server that does not end within
+        :data:`HANG` is killed (no server left behind) and the wait's error raised."""
+        try:
+            code = self.proc.wait(HANG)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            raise
         assert self.proc.stderr is not None and self.proc.stdout is not None
         self._err_reader.join(HANG)
         assert not self._err_reader.is_alive()
