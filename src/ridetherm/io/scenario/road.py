@@ -284,6 +284,13 @@ class _MeasuredRoad(_Envelope):
     """What a road read from a file has: the speed it is driven at, the trend removed and the
     gaps filled."""
 
+    file: str = Field(
+        min_length=1,
+        max_length=4096,
+        description="path of the file (a profile CSV or a .crg file; relative to the working "
+        "folder)",
+        json_schema_extra={"unit": ""},
+    )
     speed: MPS = Q("m/s", 20.0, "assumption", "vehicle speed", ge=SPEED_MIN, le=SPEED_MAX)
     detrend: Literal["none", "mean", "linear"] = Field(
         "linear",
@@ -310,12 +317,6 @@ class ProfileRoad(_MeasuredRoad):
     measured, or exported by ``ridetherm road``."""
 
     kind: Literal["profile"] = "profile"
-    file: str = Field(
-        min_length=1,
-        max_length=4096,
-        description="path of the profile CSV file (relative to the working folder)",
-        json_schema_extra={"unit": ""},
-    )
 
 
 class CrgRoad(_MeasuredRoad):
@@ -323,12 +324,6 @@ class CrgRoad(_MeasuredRoad):
     tracks read at ``lateral_offset ± track_width/2`` across its reference line."""
 
     kind: Literal["crg"] = "crg"
-    file: str = Field(
-        min_length=1,
-        max_length=4096,
-        description="path of the .crg file (relative to the working folder)",
-        json_schema_extra={"unit": ""},
-    )
     track_width: Meter | None = Q(
         "m",
         None,
